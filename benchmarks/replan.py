@@ -3,9 +3,10 @@
     python benchmarks/replan.py --kind maze --size 300 --keys 4 --edits 20 --seed 1
 
 For each edit (a random wall made floor, or floor made wall, never the start or a letter):
-the time of `Replanner.edit` (resuming the previous search where the edit is first
-consulted) and of `crl.plan` on the edited world from scratch; both must give the same
-length. Prints the median times, their ratio, and how many iterations each edit reused.
+the time of `Replanner.edit` (updating the maintained search, then reading the plan and its
+proof off it) and of `crl.plan` on the edited world from scratch; both must give the same
+length. Prints the median times, their ratio, the update alone against the search alone,
+and how many facts each edit re-ranked (against the states a search from scratch derives).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ def main(argv=None) -> int:
     print(f"{args.kind} {args.size}x{args.size}, {args.keys} keys: first plan {replanner.plan.length} moves, "
           f"{replanner.plan.states} states, {time.perf_counter() - t0:.2f} s")
     rng = random.Random(args.seed)
-    inc, full, reused, inc_search, full_search = [], [], [], [], []
+    inc, full, repaired, inc_search, full_search = [], [], [], [], []
     while len(inc) < args.edits:
         world = replanner.world
         x, y = rng.randrange(1, world.width - 1), rng.randrange(1, world.height - 1)
@@ -52,7 +53,7 @@ def main(argv=None) -> int:
         a = replanner.edit(edit)
         inc.append(time.perf_counter() - t0)
         inc_search.append(replanner.search_seconds)
-        reused.append(replanner.reused)
+        repaired.append(replanner.repaired)
         t0 = time.perf_counter()
         b = crl.plan(replanner.program)
         full.append(time.perf_counter() - t0)
@@ -65,9 +66,13 @@ def main(argv=None) -> int:
           f"(mean {statistics.mean(inc):.3f}), from scratch median {statistics.median(full):.3f} s "
           f"(mean {statistics.mean(full):.3f}); ratio of medians {statistics.median(inc) / statistics.median(full):.2f}, "
           f"of means {statistics.mean(inc) / statistics.mean(full):.2f}")
-    print(f"the fixpoint alone: re-plan median {statistics.median(inc_search):.3f} s, from scratch median "
-          f"{statistics.median(full_search):.3f} s; ratio {statistics.median(inc_search) / statistics.median(full_search):.2f}")
-    print(f"iterations reused per edit: median {statistics.median(reused):.0f}, min {min(reused)}, max {max(reused)}")
+    print(f"the search alone: update median {statistics.median(inc_search):.4f} s, search from scratch median "
+          f"{statistics.median(full_search):.3f} s; ratio {statistics.median(inc_search) / statistics.median(full_search):.3f}")
+    print(f"facts re-ranked per edit: median {statistics.median(repaired):.0f}, max {max(repaired)} "
+          f"(a search from scratch derives {replanner.plan.states} states)")
+    slower = sum(a > b for a, b in zip(inc, full))
+    print(f"edits re-planned slower than from scratch: {slower} of {len(inc)}; slowest re-plan {max(inc):.3f} s "
+          f"against {full[inc.index(max(inc))]:.3f} s from scratch")
     return 0
 
 

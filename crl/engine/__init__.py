@@ -1,7 +1,8 @@
-"""Semi-naive evaluation with hash indexes and provenance: relation, joins, compile, evaluate, model."""
+"""Semi-naive evaluation with hash indexes and provenance, and its incremental maintenance: relation, joins, compile, evaluate, maintain, model."""
 
-from crl.engine.evaluate import Resume, evaluate
+from crl.engine.evaluate import evaluate
+from crl.engine.maintain import Maintained
 from crl.engine.model import Model, parse_query
 from crl.engine.relation import Relation
 
-__all__ = ["Model", "Relation", "Resume", "evaluate", "parse_query"]
+__all__ = ["Maintained", "Model", "Relation", "evaluate", "parse_query"]

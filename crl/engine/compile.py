@@ -17,6 +17,7 @@ first derivation of a tuple is the one kept).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -24,7 +25,7 @@ from crl.engine.joins import Step, plan_rule
 from crl.engine.relation import Relation
 from crl.errors import EvaluationError, ProgramError
 from crl.program import arith
-from crl.program.clauses import Clause
+from crl.program.clauses import Clause, was_anonymous
 from crl.syntax import nodes as n
 
 _PY_CMP = {"=": "==", "!=": "!=", "<": "<", "<=": "<=", ">": ">", ">=": ">="}
@@ -74,6 +75,13 @@ class _Writer:
         self.depth = 0          # number of enclosing loops
         self.indent = 2
         self.int_vars: set[str] = set()
+        self.delta_source: str | None = None  # what a "delta" scan loops over, when not the relation's delta
+        self.calls: list[tuple[int, str]] = []  # nested functions to call, with the indent of the call
+
+    def close_calls(self) -> None:
+        for indent, call in reversed(self.calls):
+            self.indent = indent
+            self.emit(call)
 
     def emit(self, line: str) -> None:
         self.lines.append("    " * self.indent + line)
@@ -151,7 +159,7 @@ class _Writer:
                 self.emit(f"if {f} not in {self.facts_of(rel)}: {self.fail()}")
                 return
             if step.source == "delta":
-                source = self.attr_of(rel, "delta")
+                source = self.delta_source or self.attr_of(rel, "delta")
             elif step.bound:
                 source = f"{self.index_of(rel, step.bound)}.get({self.key(lit, step.bound)}, ())"
             else:
@@ -241,35 +249,100 @@ def compile_variant(clause: Clause, delta_index: int | None, relations: dict[str
         source = f"# {' '.join((clause.text or str(clause)).split())}  [{clause.where}]: never fires, " \
                  f"{dead[0].pred} is complete and empty\n"
         return Compiled(clause, delta_index, steps, source, _never)
-    bound: set[str] = set()
     fact_var: dict[int, str] = {}
-    calls: list[tuple[int, str]] = []
+    _emit_steps(w, steps, set(), fact_var)
+    target_facts = w.facts_of(head)
+    target_new = w.attr_of(head, "new")
+    w.emit(f"t = {w.tuple_of(clause.head.args)}")
+    if proofs:
+        prov = _provenance(clause, fact_var)
+        w.emit(f"if t not in {target_facts} and t not in {target_new}: {target_new}[t] = {prov}")
+    else:
+        w.emit(f"if t not in {target_facts}: {target_new}[t] = None")
+    w.close_calls()
+    variant = "all facts" if delta_index is None else f"delta of body atom {delta_index + 1}"
+    source, run = _finish(w, variant, "run()")
+    return Compiled(clause, delta_index, steps, source, run)
+
+
+def compile_probe(clause: Clause, along, relations: dict[str, Relation]) -> Compiled:
+    """Compile `run(given, out)`, which appends `(head tuple, provenance)` to `out` for every match.
+
+    `along` None: every match of the body against the relations' facts (`given` is ignored).
+    `along` a body index: `given` holds tuples of that literal's atom (a negated atom is read as
+    if it were positive), and each match binds the literal to one of them, the rest of the body
+    being read from the relations' facts: the derivations a fact takes part in (or, for a
+    negated literal, the derivations its absence allowed). `along` None: `given` holds head
+    tuples, and every derivation of each one is listed (`along` "head"). Incremental maintenance (maintain.py)
+    runs these on a handful of tuples at a time; every relation may change between calls, so
+    nothing is dropped for being empty now.
+    """
+    if along == "head":
+        head_vars = [a.name for a in clause.head.args if isinstance(a, n.Var)]
+        steps = plan_rule(clause, None, prebound=head_vars)
+    elif along is None:
+        steps = plan_rule(clause, None)
+    else:
+        lit = clause.body[along]
+        planned = clause
+        if isinstance(lit, n.Negation):
+            # The negated atom is matched against the given tuples, then the negation itself is
+            # still tested: `not q(_, 0)` given q(a, 0) holds only if no q(_, 0) is left at all.
+            # The atom's anonymous variables get names of their own, so that the negation's stay free.
+            args = tuple(n.Var(f"_given{k}") if isinstance(a, n.Var) and was_anonymous(a) else a
+                         for k, a in enumerate(lit.atom.args))
+            body = list(clause.body)
+            body[along] = n.Atom(lit.atom.pred, args, lit.atom.span)
+            planned = dataclasses.replace(clause, body=tuple(body) + (lit,))
+        steps = plan_rule(planned, along)
+    w = _Writer(clause, relations, None, frozenset(relations))
+    w.delta_source = "given"
+    bound: set[str] = set()
+    if along == "head":
+        w.emit("for h in given:")
+        w.indent += 1
+        w.depth += 1
+        for p, arg in enumerate(clause.head.args):
+            if isinstance(arg, n.Var) and arg.name not in bound:
+                w.emit(f"v_{arg.name} = h[{p}]")
+                bound.add(arg.name)
+    fact_var: dict[int, str] = {}
+    _emit_steps(w, steps, bound, fact_var)
+    w.emit(f"t = {w.tuple_of(clause.head.args)}")
+    if along == "head":
+        w.emit(f"if t != h: {w.fail()}")
+    w.emit(f"out.append((t, {_provenance(clause, fact_var)}))")
+    w.close_calls()
+    variant = {"head": "derivations of given head tuples", None: "all matches"}.get(
+        along, f"given tuples of body literal {along + 1 if isinstance(along, int) else along}")
+    source, run = _finish(w, variant, "run(given, out)")
+    return Compiled(clause, along, steps, source, run)
+
+
+def _emit_steps(w: _Writer, steps: list[Step], bound: set[str], fact_var: dict[int, str]) -> None:
     for step in steps:
         if step.kind == "scan" and w.depth >= _MAX_LOOPS:
             # Python allows 20 nested blocks: the rest of a long body goes into a nested function,
             # called with what is bound so far; its own loops nest from zero again.
             params = ", ".join([f"v_{v}" for v in sorted(bound)] + sorted(fact_var.values()))
-            name = f"_part{len(calls)}"
+            name = f"_part{len(w.calls)}"
             w.emit(f"def {name}({params}):")
-            calls.append((w.indent, f"{name}({params})"))
+            w.calls.append((w.indent, f"{name}({params})"))
             w.indent += 1
             w.depth = 0
         w.step(step, bound, fact_var)
-    target_facts = w.facts_of(head)
-    target_new = w.attr_of(head, "new")
-    w.emit(f"t = {w.tuple_of(clause.head.args)}")
-    if proofs:
-        premises = [fact_var[i] for i, lit in enumerate(clause.body) if isinstance(lit, n.Atom)]
-        prov = f"({clause.id}, {', '.join(premises)},)" if premises else f"({clause.id},)"
-        w.emit(f"if t not in {target_facts} and t not in {target_new}: {target_new}[t] = {prov}")
-    else:
-        w.emit(f"if t not in {target_facts}: {target_new}[t] = None")
-    for indent, call in reversed(calls):
-        w.indent = indent
-        w.emit(call)
-    variant = "all facts" if delta_index is None else f"delta of body atom {delta_index + 1}"
+
+
+def _provenance(clause: Clause, fact_var: dict[int, str]) -> str:
+    premises = [fact_var[i] for i, lit in enumerate(clause.body) if isinstance(lit, n.Atom)]
+    return f"({clause.id}, {', '.join(premises)},)" if premises else f"({clause.id},)"
+
+
+def _finish(w: _Writer, variant: str, signature: str):
+    """The generated function's source and the function, compiled."""
+    clause = w.clause
     written = " ".join((clause.text or str(clause)).split())
-    header = [f"# {written}  [{clause.where}]  ({variant})", "def run():"]
+    header = [f"# {written}  [{clause.where}]  ({variant})", f"def {signature}:"]
     # `new` is rebound by Relation.advance, so it is read at each call, like every other container.
     body = ["    " + line for line in w.prelude] + ["    try:"] + w.lines + [
         "    except TypeError as exc:",
@@ -288,7 +361,7 @@ def compile_variant(clause: Clause, delta_index: int | None, relations: dict[str
                            clause.span, code="too_complex",
                            hint="split long expressions into several equations, e.g. Y = X * X, Z = Y * Y") from None
     exec(code, env)
-    return Compiled(clause, delta_index, steps, source, env["run"])
+    return source, env["run"]
 
 
 _MAX_LOOPS = 12  # loops nested in one generated function before the rest moves into a nested one

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from crl.engine.compile import Compiled, _never, compile_variant
 from crl.engine.model import Model
 from crl.engine.relation import Relation
+from crl.errors import UsageError
 from crl.program import Program
 from crl.syntax import nodes as n
 
@@ -32,24 +33,6 @@ class LayerStats:
     iterations: int = 0
     derived: int = 0
     seconds: float = 0.0
-
-
-@dataclass(frozen=True)
-class Resume:
-    """Continue a layer's fixpoint from a known prefix of its iterations instead of from nothing.
-
-    `history[pred]` lists, for iterations 1..k, the tuples of `pred` first derived in that
-    iteration with their provenance, exactly as this program's own evaluation would derive
-    them (all lists have length k). The caller guarantees that; crl/planning's replanner does,
-    by resuming only below the first iteration at which an edit of the world is consulted.
-    Rules whose head is resumed are not run from scratch; every other rule of the layer is.
-    """
-
-    history: dict[str, list[dict]]
-
-    @property
-    def iterations(self) -> int:
-        return min((len(h) for h in self.history.values()), default=0)
 
 
 @dataclass
@@ -85,7 +68,7 @@ def compile_layer(program: Program, layer, relations: dict[str, Relation], proof
 
 
 def evaluate(program: Program, *, proofs: bool = True, stop_when: str | None = None, goals=None,
-             history=(), resume: Resume | None = None, model_type: type[Model] = Model) -> Model:
+             history=(), model_type: type[Model] = Model) -> Model:
     """The model of `program` (its perfect model), with provenance unless `proofs=False`.
 
     `stop_when`: a predicate name; evaluation stops after the first iteration that derives a
@@ -93,8 +76,9 @@ def evaluate(program: Program, *, proofs: bool = True, stop_when: str | None = N
     semi-naive iteration over states is a breadth-first search.
     `goals`: predicate names; only the rules these depend on are evaluated (other derived
     relations stay empty, and `model.scope` says which were computed).
-    `history`: predicate names whose per-iteration deltas are kept in `model.history`, so
-    that a later evaluation can `resume` from a prefix of them (see `Resume`).
+    `history`: predicate names whose per-iteration deltas are kept in `model.history` (the
+    facts each iteration first derived, with their provenance): incremental maintenance
+    (maintain.py) reads every fact's rank off them.
 
     >>> from crl.program import Program
     >>> model = evaluate(Program.from_text("e(1,2). e(2,3). p(X,Y) :- e(X,Y). p(X,Z) :- p(X,Y), e(Y,Z)."))
@@ -102,7 +86,7 @@ def evaluate(program: Program, *, proofs: bool = True, stop_when: str | None = N
     [(1, 2), (1, 3), (2, 3)]
     """
     with _collector_paused():
-        return _evaluate(program, proofs, stop_when, goals, set(history), resume, model_type)
+        return _evaluate(program, proofs, stop_when, goals, set(history), model_type)
 
 
 @contextmanager
@@ -123,46 +107,37 @@ def _collector_paused():
             gc.enable()
 
 
-def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], resume, model_type) -> Model:
+def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], model_type) -> Model:
     started = time.perf_counter()
     relations = make_relations(program)
     history: dict[str, list[dict]] = {}
     stats = Stats()
     complete = True
     scope = program.strata.cone(goals) if goals is not None else None
+    if stop_when is not None and stop_when not in program.derived():
+        raise UsageError(f"stop_when={stop_when!r} is not derived by any rule of the program",
+                         hint="evaluation can stop at a predicate that rules derive, e.g. a goal")
+    if stop_when is not None and scope is not None and stop_when not in scope:
+        raise UsageError(f"stop_when={stop_when!r} is outside the goals evaluated", hint="add it to goals")
     for layer in program.strata.layers:
         if scope is not None and not (layer.predicates & scope):
             continue
         t0 = time.perf_counter()
         layer_stats = LayerStats(layer.index)
         stats.layers.append(layer_stats)
-        resumed = set(resume.history) & layer.predicates if resume is not None else set()
-        for pred in resumed:
-            rel = relations[pred]
-            for delta in resume.history[pred][:resume.iterations]:
-                rel.facts.update(delta)
-            history[pred] = list(resume.history[pred][:resume.iterations])
         once, per_delta = compile_layer(program, layer, relations, proofs, scope)
         mine = [relations[p] for p in sorted(layer.predicates) if scope is None or p in scope]
         recorded = [rel for rel in mine if rel.name in kept]
         before = sum(len(r) for r in mine)
         for compiled in once:
-            if compiled.clause.head.pred not in resumed:
-                compiled.run()
-        if resumed:
-            iteration = resume.iterations + 1
-            changed = _advance([rel for rel in mine if rel.name not in resumed])
-            for pred in resumed:
-                relations[pred].delta = history[pred][-1] if history[pred] else {}
-                changed = changed or bool(relations[pred].delta)
-        else:
-            iteration = 1
-            changed = _advance(mine)
+            compiled.run()
+        iteration = 1
+        changed = _advance(mine)
         for rel in recorded:
-            if rel.name not in resumed:
-                history.setdefault(rel.name, []).append(rel.delta)
+            history.setdefault(rel.name, []).append(rel.delta)
+        stops_here = stop_when in layer.predicates
         while changed:
-            if stop_when is not None and relations.get(stop_when) and relations[stop_when].facts:
+            if stops_here and relations[stop_when].facts:
                 complete = False
                 break
             iteration += 1

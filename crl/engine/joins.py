@@ -76,9 +76,13 @@ def _solve(lit: n.Comparison, bound: set[str]):
     return None
 
 
-def plan_rule(clause: Clause, delta_index: int | None) -> list[Step]:
-    """The order of the body of `clause` when the atom at `delta_index` reads the delta."""
-    bound: set[str] = set()
+def plan_rule(clause: Clause, delta_index: int | None, prebound=()) -> list[Step]:
+    """The order of the body of `clause` when the atom at `delta_index` reads the delta.
+
+    `prebound`: variables known before the body is matched (the head's, when the derivations
+    of a given fact are enumerated).
+    """
+    bound: set[str] = set(prebound)
     steps: list[Step] = []
     remaining = list(range(len(clause.body)))
 

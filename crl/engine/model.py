@@ -68,6 +68,11 @@ class Model:
         rel = self._relations.get(pred)
         return set(rel.facts) if rel is not None else set()
 
+    def count(self, pred: str) -> int:
+        """How many tuples `pred` has."""
+        rel = self._relations.get(pred)
+        return len(rel.facts) if rel is not None else 0
+
     def relations(self) -> dict[str, set[tuple]]:
         """Every relation of the program, input ones included, by predicate name."""
         return {pred: set(rel.facts) for pred, rel in self._relations.items()}

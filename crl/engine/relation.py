@@ -21,6 +21,9 @@ from __future__ import annotations
 from operator import itemgetter
 
 
+_ABSENT = object()
+
+
 class Relation:
     __slots__ = ("name", "arity", "facts", "delta", "new", "indexes", "_keys")
 
@@ -65,6 +68,23 @@ class Relation:
                 else:
                     bucket.append(row)
         return idx
+
+    def insert(self, row: tuple, provenance) -> None:
+        """Add one tuple (or replace its provenance), keeping every index; for incremental maintenance."""
+        if row not in self.facts:
+            self._index_one(row)
+        self.facts[row] = provenance
+
+    def discard(self, row: tuple) -> None:
+        """Remove one tuple and its index entries, if present; for incremental maintenance."""
+        if self.facts.pop(row, _ABSENT) is _ABSENT:
+            return
+        for positions, idx in self.indexes.items():
+            k = self._keys[positions](row)
+            bucket = idx[k]
+            bucket.remove(row)
+            if not bucket:
+                del idx[k]
 
     def _index_one(self, row: tuple) -> None:
         for positions, idx in self.indexes.items():

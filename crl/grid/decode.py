@@ -12,6 +12,7 @@ span of their row, so a 1000 x 1000 map needs a thousand spans, not a million).
 
 from __future__ import annotations
 
+import dataclasses
 import gc
 import re
 from collections.abc import Iterable
@@ -237,3 +238,94 @@ def _row_major(cell: Cell) -> tuple[int, int]:
 
 def _item_order(item: tuple[Cell, str]) -> tuple[int, int]:
     return _row_major(item[0])
+
+
+def redraw(world: World, cells: dict[Cell, str]) -> World:
+    """`world` with some cells drawn anew (`{(x, y): char}`), in time proportional to the change.
+
+    The characters mean what they mean in a map, with the world's legend; the errors are
+    those `decode` raises for the same map. The width and the height stay.
+
+    >>> from crl.errors import Source
+    >>> w = redraw(decode("S.#G", Span(Source("w.crl", ""), 1, 1, 1, 2)), {(2, 0): "a"})
+    >>> w.drawing, w.keys, (2, 0) in w.walls
+    (('S.aG',), {(2, 0): 'a'}, False)
+    """
+    legend = dict(world.symbols)
+    allowed = set(RESERVED) | set(legend)
+    rows = [list(row) for row in world.drawing]
+    walls, goals = set(world.walls), set(world.goals)
+    keys, doors, cells_legend, spans = dict(world.keys), dict(world.doors), dict(world.legend), dict(world.spans)
+    start: Cell | None = world.start
+    for (x, y), char in cells.items():
+        if not (0 <= x < world.width and 0 <= y < world.height):
+            raise WorldError(f"cell ({x},{y}) is outside the {world.width}x{world.height} map")
+        if not isinstance(char, str) or len(char) != 1 or not (char in allowed or char.isascii() and char.isalpha()):
+            raise WorldError(f"{char!r} is not a map character", hint="use # . S G, a key letter a-z, a door "
+                             "letter A-Z, or a legend character")
+        cell = (x, y)
+        old = rows[y][x]
+        if old == "S" and char != "S":
+            start = None
+        walls.discard(cell), goals.discard(cell), keys.pop(cell, None), doors.pop(cell, None)
+        cells_legend.pop(cell, None), spans.pop(cell, None)
+        rows[y][x] = char
+        if char == "#":
+            walls.add(cell)
+            continue
+        if char == ".":
+            continue
+        row = world.rows[y] if y < len(world.rows) else None
+        if row is not None:
+            spans[cell] = Span(row.source, row.line, row.col + x, row.line, row.col + x + 1)
+        if char in legend:
+            cells_legend[cell] = legend[char]
+        elif char == "S":
+            if start is not None and start != cell:
+                raise WorldError("the map has two starts `S`", spans.get(cell),
+                                 hint="keep exactly one `S`: draw the old one as `.` in the same edit")
+            start = cell
+        elif char == "G":
+            goals.add(cell)
+        elif char.islower():
+            keys[cell] = char
+        else:
+            doors[cell] = char.lower()
+    if start is None:
+        raise WorldError("the map has no start `S`", hint="put one `S` where the agent starts")
+    drawing = list(world.drawing)
+    for y in {y for _, y in cells}:
+        drawing[y] = "".join(rows[y])
+    return dataclasses.replace(world, walls=frozenset(walls), start=start, goals=frozenset(goals), keys=keys,
+                               doors=doors, legend=cells_legend, spans=spans, drawing=tuple(drawing),
+                               blocked=frozenset(), forbidden=frozenset())
+
+
+def cell_facts(world: World, cells: Iterable[Cell], preds: Iterable[str]) -> set[tuple[str, tuple]]:
+    """The grid facts about the given cells (all but `size` and `key_bit`), as `(predicate, args)`.
+
+    >>> from crl.errors import Source
+    >>> w = decode("Sa#A", Span(Source("w.crl", ""), 1, 1, 1, 2))
+    >>> sorted(cell_facts(w, [(1, 0), (3, 0)], ["floor", "key", "door", "wall"]))
+    [('door', ('a', 3, 0)), ('floor', (1, 0)), ('key', ('a', 1, 0))]
+    """
+    wanted = set(preds)
+    out: set[tuple[str, tuple]] = set()
+    for cell in cells:
+        x, y = cell
+        facts_here = [("wall", cell)] if cell in world.walls else [("cell", cell)]
+        if cell not in world.walls:
+            if cell not in world.doors:
+                facts_here.append(("floor", cell))
+            if cell == world.start:
+                facts_here.append(("start", cell))
+            if cell in world.goals:
+                facts_here.append(("goal", cell))
+            if cell in world.keys:
+                facts_here.append(("key", (world.keys[cell], x, y)))
+            if cell in world.doors:
+                facts_here.append(("door", (world.doors[cell], x, y)))
+            if cell in world.legend:
+                facts_here.append((world.legend[cell], cell))
+        out.update(f for f in facts_here if f[0] in wanted)
+    return out

@@ -1,19 +1,18 @@
-"""Re-planning after small edits of a world, reusing the search the edit cannot affect.
+"""Re-planning after small edits of a world, repairing only what the edit changes.
 
-Owns: `Replanner`: plan once, keeping the per-iteration deltas of the states `at(X, Y, M)`;
-after an edit of some cells, resume the semi-naive search (crl.engine `Resume`) from the
-last iteration that never consulted an edited cell, instead of from the start.
+Owns: `Replanner`: plan once, keeping the search as a maintained model (crl/engine/maintain.py);
+after an edit of some cells, turn the edit into the grid facts it adds and removes, update the
+model, and read the new plan off it.
 
-Why that is exact. In iteration i the rules over states read only the states first derived
-in iteration i-1 and, for each, the facts of its own cell and of the four cells next to it
-(the effect of entering, a goal, a forbidden move). So if no state on or next to an edited
-cell was derived before iteration k-1, iterations 1..k-1 of the edited world's evaluation
-equal the old ones, tuple for tuple, provenance included; resuming from there gives the
-evaluation from scratch. Everything else (cell effects, the hooks) is recomputed: it is
-linear in the number of cells, while the search is linear in the number of states.
-
-Falls back to planning from scratch when an edit changes what a state means: the start,
-or the set of key letters (which numbers the bits of the key mask).
+Why that is exact and cheap. The search is semi-naive evaluation of the dynamics stopped at
+the first `plan_goal`; a state's rank in it is its breadth-first distance, and the maintained
+model keeps every rank and every recorded derivation exactly as an evaluation of the edited
+world from scratch would have them (up to the choice between derivations of equal rank). The
+update does work only for the facts whose rank or derivation the edit changes: an edit far
+from every shortest path to the goal costs a few probes, one that opens a shortcut re-ranks
+the states the shortcut brings closer, at about twice the cost per state of a search from scratch. Lemmas (proof steps) are reused for every fact whose
+derivation is unchanged. Reading the plan (extracting its proof, replaying it in the
+simulator) costs its length, as it does from scratch.
 """
 
 from __future__ import annotations
@@ -21,83 +20,95 @@ from __future__ import annotations
 import dataclasses
 import time
 
-from crl.engine import Resume, evaluate
-from crl.errors import UsageError
-from crl.grid import MOVES
-from crl.program import Program, build
-from crl.program.program import DYNAMICS_NAME
+from crl.engine.maintain import Maintained
+from crl.grid import Simulator, cell_facts, redraw
+from crl.program import Program
+from crl.proof import Proof
 from crl.syntax import nodes as n
 
-from crl.planning.plan import Plan, plan_of_model, world_of
-
-_NEAR = [(0, 0)] + list(MOVES.values())
+from crl.planning.plan import Plan, plan_of_model, with_rules, world_of
 
 
 class Replanner:
-    """Plan a world, then re-plan it after edits, reusing what the edits cannot affect.
+    """Plan a world, then re-plan it after edits, repairing only what the edits change.
 
     >>> import crl
     >>> r = Replanner(crl.parse("grid {\\n######\\n#S..G#\\n#....#\\n######\\n}\\n"))
-    >>> r.plan.length, r.edit({(2, 1): "#"}).length, r.reused
-    (3, 5, 1)
+    >>> r.plan.length, r.edit({(2, 1): "#"}).length, r.edit({(2, 1): "."}).length
+    (3, 5, 3)
     """
 
     def __init__(self, program: Program):
-        self.program = program
         self.world = world_of(program)
-        self.reused = 0  # iterations taken over from the previous search by the last edit
         self._lemmas: dict = {}
-        self.plan, self._history = self._search(program, None)
-
-    def _search(self, program: Program, resume: Resume | None) -> tuple[Plan, list[dict]]:
         started = time.perf_counter()
-        model = evaluate(program, goals=["plan_goal"], stop_when="plan_goal", history=["at"], resume=resume)
-        self.search_seconds = time.perf_counter() - started  # the fixpoint alone, without reading the plan
-        # Lemmas (proof steps) of the previous world stay valid for every fact whose derivation
-        # is unchanged; extraction checks that for each one it reuses.
-        model.lemmas = self._lemmas
-        return plan_of_model(program, model, started), model.history.get("at", [])
+        self._maintained = Maintained(program, goals=["plan_goal"], stop_when="plan_goal")
+        self.search_seconds = time.perf_counter() - started  # the search alone, without reading the plan
+        self.program = program
+        self.plan = self._read(started)
+
+    @property
+    def repaired(self) -> int:
+        """How many facts the last update settled or removed (its work, against `plan.states`)."""
+        return self._maintained.work
 
     def edit(self, cells: dict[tuple[int, int], str]) -> Plan:
         """Change map characters (`{(x, y): "#"}`, `"."`, a key or door letter, ...) and re-plan."""
-        program = self._edited(cells)
-        new_world = program.world
-        same_meaning = new_world.start == self.world.start and new_world.key_bits() == self.world.key_bits()
-        keep = self._unaffected_iterations(cells) if same_meaning else 0
-        resume = Resume({"at": self._history[:keep]}) if keep else None
-        self.reused = keep
-        self.plan, self._history = self._search(program, resume)
-        self.program, self.world = program, new_world
+        started = time.perf_counter()
+        world = redraw(self.world, cells)
+        preds = set(self.program.arities)
+        before, after = cell_facts(self.world, cells, preds), cell_facts(world, cells, preds)
+        if "key_bit" in preds:
+            before |= {("key_bit", row) for row in self.world.key_bits().items()}
+            after |= {("key_bit", row) for row in world.key_bits().items()}
+        add: dict[str, list] = {}
+        remove: dict[str, list] = {}
+        for pred, row in after - before:
+            add.setdefault(pred, []).append(row)
+        for pred, row in before - after:
+            remove.setdefault(pred, []).append(row)
+        t0 = time.perf_counter()
+        self._maintained.update(add=add, remove=remove)
+        self.search_seconds = time.perf_counter() - t0
+        program = self._maintained.program
+        program.world = world
+        program.items = _redrawn(self.program.items, world)
+        self.program, self.world = program, world
+        self.plan = self._read(started)
         return self.plan
 
-    def _unaffected_iterations(self, cells) -> int:
-        """How many iterations of the last search consulted none of the edited cells."""
-        near = {(x + dx, y + dy) for x, y in cells for dx, dy in _NEAR}
-        for i, delta in enumerate(self._history):
-            if any((state[0], state[1]) in near for state in delta):
-                # States first derived in iteration i+1 are read in iteration i+2: keep i+1 iterations.
-                return i + 1
-        return len(self._history)
+    def _read(self, started: float) -> Plan:
+        model = self._maintained.model
+        previous = getattr(self, "plan", None)
+        if previous is not None and previous.solvable and self._still_proved(previous, model):
+            # No fact of the previous proof changed rank, presence or derivation, and the goal
+            # is the only one: the same proof, in the edited model, is the plan's proof again.
+            # Only the replay (the simulator's witness that no action is invalid) is redone.
+            world = with_rules(world_of(self.program), model)
+            proof = Proof(model, previous.proof.nodes)
+            plan = dataclasses.replace(previous, world=world, proof=proof, steps=list(previous.steps),
+                                       replay=Simulator(world).replay(previous.moves), states=model.count("at"))
+            plan.seconds = time.perf_counter() - started
+            return plan
+        # Lemmas of the previous world stay valid for every fact whose derivation is unchanged;
+        # extraction checks that for each one it reuses.
+        model.lemmas = self._lemmas
+        return plan_of_model(self.program, model, started)
 
-    def _edited(self, cells) -> Program:
-        items = self.program.items
-        if items is None:
-            raise UsageError("this program cannot be edited: build it with crl.parse or crl.load")
-        rows = [list(row) for row in self.world.drawing]
-        for (x, y), char in cells.items():
-            if not (0 <= y < len(rows) and 0 <= x < len(rows[y])):
-                raise UsageError(f"cell ({x},{y}) is outside the {self.world.width}x{self.world.height} map")
-            if len(char) != 1:
-                raise UsageError(f"a cell holds one character, got {char!r}")
-            rows[y][x] = char
-        text = "\n".join("".join(row) for row in rows) + "\n"
-        # The dynamics were added when the program was first built; build adds them again.
-        user_items = [item for item in items if not _from_dynamics(item)]
-        edited = [dataclasses.replace(item, text=text) if isinstance(item, n.GridBlock) else item
-                  for item in user_items]
-        return build(edited, self.program.source)
+    def _still_proved(self, previous: Plan, model) -> bool:
+        goal = previous.proof.goal
+        touched = self._maintained.touched
+        if model.count("plan_goal") != 1 or not model.contains(goal.pred, goal.args):
+            return False
+        facts = previous.proof.__dict__.get("_facts")
+        if facts is None:
+            facts = previous.proof.__dict__["_facts"] = {(node.pred, node.args) for node in previous.proof.nodes}
+        return facts.isdisjoint(touched)
 
 
-def _from_dynamics(item) -> bool:
-    span = getattr(item, "span", None)
-    return span is not None and span.source.name == DYNAMICS_NAME
+def _redrawn(items, world):
+    """The program's items with its grid block showing the edited map, so that it can be built again."""
+    if items is None:
+        return None
+    text = "\n".join(world.drawing) + "\n"
+    return [dataclasses.replace(item, text=text) if isinstance(item, n.GridBlock) else item for item in items]

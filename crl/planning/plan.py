@@ -90,7 +90,7 @@ def plan_of_model(program: Program, model, started: float) -> Plan:
         result.replay = Simulator(world).replay(result.moves)
     else:
         result = Plan(world, False, explanation=explain_unsolvable(program, world))
-    result.states = len(model.relation("at") or ())
+    result.states = model.count("at")
     result.seconds = time.perf_counter() - started
     return result
 

@@ -10,6 +10,7 @@ Invariant: every clause in `rules` is lowered and safe; every predicate has one 
 
 from __future__ import annotations
 
+import copy
 import functools
 import sys
 from functools import cached_property
@@ -98,6 +99,18 @@ class Program:
 
     def derived(self) -> set[str]:
         return {rule.head.pred for rule in self.rules}
+
+    def with_facts(self, changes: dict[str, tuple[set, set]]) -> Program:
+        """A copy whose input facts differ by `changes` (pred -> (rows added, rows removed)).
+
+        The rules, the strata and every cache built from the rules are shared; only the
+        changed predicates' fact sets are copied.
+        """
+        out = copy.copy(self)
+        out.facts = dict(self.facts)
+        for pred, (added, removed) in changes.items():
+            out.facts[pred] = (self.facts.get(pred, set()) - removed) | added
+        return out
 
     def add_facts(self, pred: str, rows) -> None:
         """Add input facts: each row a tuple of str (a symbol) and int; checked against the arity."""
