@@ -176,3 +176,14 @@ def test_a_stopped_search_continues_past_its_old_goal():
     assert model.count("at") == 4 and not model.complete
     model = m.update(remove={"goal": [(2,)]})
     assert model.complete and len(model.facts("at")) == 21
+
+
+def test_bad_updates_are_clear_errors_and_change_nothing():
+    import pytest
+
+    m = Maintained(closure_program([(1, 2)]))
+    for bad in ({"nope": [(1,)]}, {"edge": [(5, 6), (1, 2, 3)]}, {"edge": [(1, 2.5)]}, {"edge": [(True, 2)]}):
+        with pytest.raises(crl.CrlError):
+            m.update(add=bad)
+    assert m.model.facts("path") == {(1, 2)}
+    assert m.update(add={"edge": [(2, 3)]}).facts("path") == {(1, 2), (2, 3), (1, 3)}

@@ -93,23 +93,27 @@ class Maintained:
         """Add and remove input facts (`{pred: rows}`); returns the updated model.
 
         A row both added and removed is added. Rows already present (or absent) are ignored.        """
-        changes: dict[str, dict[tuple, int]] = {}  # pred -> tuple -> +1 added / -1 removed, net
+        checked: list[tuple[int, str, tuple]] = []  # every row checked before anything changes
         for sign, given in ((-1, remove or {}), (1, add or {})):
             for pred, rows in given.items():
                 arity = self.program.arities.get(pred, (None,))[0]
                 if arity is None:
                     raise UsageError(f"{pred} is not a predicate of this program")
-                rel = self.relations[pred]
-                mine = self.inputs.setdefault(pred, set())
                 for row in rows:
                     row = tuple(row)
                     if len(row) != arity:
                         raise UsageError(f"{pred}{row!r} has {len(row)} arguments, {pred} has {arity}")
-                    if (row in mine) == (sign > 0):
-                        continue
-                    (mine.add if sign > 0 else mine.discard)(row)
-                    delta = changes.setdefault(pred, {})
-                    delta[row] = delta.get(row, 0) + sign
+                    if any(isinstance(v, bool) or not isinstance(v, (int, str)) for v in row):
+                        raise UsageError(f"{pred}{row!r}: a value is a symbol (str) or an integer (int)")
+                    checked.append((sign, pred, row))
+        changes: dict[str, dict[tuple, int]] = {}  # pred -> tuple -> +1 added / -1 removed, net
+        for sign, pred, row in checked:
+            mine = self.inputs.setdefault(pred, set())
+            if (row in mine) == (sign > 0):
+                continue
+            (mine.add if sign > 0 else mine.discard)(row)
+            delta = changes.setdefault(pred, {})
+            delta[row] = delta.get(row, 0) + sign
         self.program = self.program.with_facts(
             {pred: ({r for r, s in d.items() if s > 0}, {r for r, s in d.items() if s < 0}) for pred, d in changes.items()})
         self._repair(changes)
