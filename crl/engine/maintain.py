@@ -81,12 +81,12 @@ class Maintained:
             self.layers: list[_Layer] = []
             evaluated = {s.index for s in first.stats.layers}
             for layer in layers:
-                state = _Layer(self, layer)
                 if layer.index in evaluated:
+                    state = _Layer(self, layer)
                     state.adopt(first.history)
+                    self.layers.append(state)
                 else:
-                    state = None  # above a stopped layer: evaluated when it is needed
-                self.layers.append(state if state is not None else _Pending(layer))
+                    self.layers.append(_Pending(layer))  # above a stopped layer: evaluated when needed
         self.model = self._model()
 
     def update(self, add=None, remove=None) -> Model:
@@ -233,7 +233,6 @@ class _Layer:
 
     def adopt(self, history: dict[str, list[dict]]) -> None:
         """Take over the ranks of a from-scratch evaluation (its per-iteration deltas)."""
-        last = 0
         for pred in self.preds:
             ranks, counts = self.rank[pred], self.histogram[pred]
             for row in self.owner.inputs.get(pred, ()):
@@ -243,8 +242,6 @@ class _Layer:
                 for row in delta:
                     ranks[row] = i
                 counts[i] += len(delta)
-                if delta:
-                    last = max(last, i)
         if self.stop is not None and self.rank[self.stop] and self.owner.stopped_early:
             self.goal_rank = min(self.rank[self.stop].values())
             self.bound = max(1, self.goal_rank)
