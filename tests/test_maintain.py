@@ -86,20 +86,25 @@ def scratch_of(program, **options):
         reject()  # a type error in the changed program: the generator's domain, not the engine
 
 
+def three_updates_against_scratch(program, data, **options) -> None:
+    """Three random updates of a maintained model, each compared with evaluating from scratch."""
+    scratch_of(program, **options)
+    maintained = Maintained(program, **options)
+    for round_ in range(3):
+        removed, added = data.draw(edits(program), label=f"edit {round_}")
+        program = changed(program, removed, added)
+        scratch = scratch_of(program, **options)
+        model = maintained.update(add=added, remove=removed)
+        assert model.complete == scratch.complete, f"after edit {round_}"
+        assert_same(maintained, scratch, program, f"after edit {round_}", **options)
+
+
 @settings(max_examples=120, deadline=None)
 @given(strategies.programs(), st.data())
 def test_updates_equal_evaluating_from_scratch(pair, data):
     _, text = pair
     note(text)
-    program = crl.parse(text, "generated.crl")
-    scratch_of(program)
-    maintained = Maintained(program)
-    for round_ in range(3):
-        removed, added = data.draw(edits(program), label=f"edit {round_}")
-        program = changed(program, removed, added)
-        scratch = scratch_of(program)
-        maintained.update(add=added, remove=removed)
-        assert_same(maintained, scratch, program, f"after edit {round_}")
+    three_updates_against_scratch(crl.parse(text, "generated.crl"), data)
 
 
 @settings(max_examples=80, deadline=None)
@@ -111,16 +116,7 @@ def test_stopped_updates_equal_a_stopped_evaluation(pair, data):
     derived = sorted(program.derived())
     if not derived:
         return
-    stop = data.draw(st.sampled_from(derived), label="stop_when")
-    scratch_of(program, stop_when=stop)
-    maintained = Maintained(program, stop_when=stop)
-    for round_ in range(3):
-        removed, added = data.draw(edits(program), label=f"edit {round_}")
-        program = changed(program, removed, added)
-        scratch = scratch_of(program, stop_when=stop)
-        model = maintained.update(add=added, remove=removed)
-        assert model.complete == scratch.complete, f"after edit {round_}"
-        assert_same(maintained, scratch, program, f"after edit {round_}", stop_when=stop)
+    three_updates_against_scratch(program, data, stop_when=data.draw(st.sampled_from(derived), label="stop_when"))
 
 
 def closure_program(edges):

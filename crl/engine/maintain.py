@@ -114,8 +114,7 @@ class Maintained:
             (mine.add if sign > 0 else mine.discard)(row)
             delta = changes.setdefault(pred, {})
             delta[row] = delta.get(row, 0) + sign
-        self.program = self.program.with_facts(
-            {pred: ({r for r, s in d.items() if s > 0}, {r for r, s in d.items() if s < 0}) for pred, d in changes.items()})
+        self.program = self.program.with_facts({pred: _split(delta) for pred, delta in changes.items()})
         self._repair(changes)
         self.model = self._model()
         return self.model
@@ -126,14 +125,8 @@ class Maintained:
             # Input facts of predicates no rule derives change their relation directly; the old
             # state is restored around each layer's probes of lost derivations (see _Layer.update).
             for pred, delta in pure.items():
-                rel = self.relations[pred]
-                for row, sign in delta.items():
-                    if sign > 0:
-                        rel.insert(row, None)
-                    elif sign < 0:
-                        rel.discard(row)
-            lower_changes = {pred: (set(r for r, s in d.items() if s > 0), set(r for r, s in d.items() if s < 0))
-                             for pred, d in pure.items()}
+                _apply(self.relations[pred], delta)
+            lower_changes = {pred: _split(delta) for pred, delta in pure.items()}
             stopped = False
             self.work = 0
             self.touched = set()
@@ -145,9 +138,7 @@ class Maintained:
                         self.layers[i] = state = _Pending(state.layer)
                     for pred, delta in changes.items():
                         if pred in state.layer.predicates:
-                            rel = self.relations[pred]
-                            for row, sign in delta.items():
-                                rel.insert(row, None) if sign > 0 else rel.discard(row) if sign < 0 else None
+                            _apply(self.relations[pred], delta)
                     continue
                 own = {pred: d for pred, d in changes.items() if pred in state.layer.predicates}
                 if isinstance(state, _Pending):
@@ -183,6 +174,20 @@ class Maintained:
         return model
 
 
+def _split(delta: dict[tuple, int]) -> tuple[set, set]:
+    """A net change (tuple -> +1 added, -1 removed, 0 unchanged) as (added, removed)."""
+    return {row for row, sign in delta.items() if sign > 0}, {row for row, sign in delta.items() if sign < 0}
+
+
+def _apply(rel: Relation, delta: dict[tuple, int]) -> None:
+    """Apply a net change of input facts to a relation."""
+    for row, sign in delta.items():
+        if sign > 0:
+            rel.insert(row, None)
+        elif sign < 0:
+            rel.discard(row)
+
+
 class _Pending:
     """A layer not evaluated yet (it is above a layer that stopped at its goal)."""
 
@@ -208,9 +213,8 @@ class _Layer:
         self.histogram: dict[str, Counter] = {p: Counter() for p in self.preds}
         self.candidate: dict[tuple[str, tuple], tuple] = {}
         self.queue: list = []
-        self.count = 0
-        self.work = 0
-        self.touched: set[tuple[str, tuple]] = set()
+        self.count = 0  # queue entries pushed: the tie-breaker that keeps heap entries comparable
+        self._begin()
         self.bound = INF
         self.stop = owner.stop_when if owner.stop_when in self.rank else None
         self.goal_rank = INF
@@ -264,7 +268,7 @@ class _Layer:
             compile_probe(clause, None, self.relations).run((), out)
             for row, prov in out:
                 self._relax(clause.head.pred, row, self._value(prov), prov)
-        self.changes = {}
+        self._begin()
         self._run()
         return self._produced()
 
@@ -282,14 +286,12 @@ class _Layer:
 
     def update(self, lower: dict[str, tuple[set, set]], own: dict[str, dict[tuple, int]]) -> dict:
         """Repair this layer after lower predicates changed (added, removed) and its own input facts did."""
-        self.changes: dict[str, dict[tuple, int]] = {}
-        self.work = 0
-        self.touched = set()
+        self._begin()
         relevant = {pred: ch for pred, ch in lower.items() if pred in self.forward and (ch[0] or ch[1])}
         # Derivations lost: probe in the state before the change, so that a derivation using
         # two changed facts is found from either of them.
         suspects: list[tuple[str, tuple, tuple]] = []
-        self._swap(relevant, back=True)
+        held = self._undo(relevant)
         for pred, (added, removed) in relevant.items():
             for head, probe, negated in self.forward[pred]:
                 given = list(added if negated else removed)
@@ -298,7 +300,7 @@ class _Layer:
                 out: list = []
                 probe(given, out)
                 suspects.extend((head, row, prov) for row, prov in out)
-        self._swap(relevant, back=False)
+        self._redo(relevant, held)
         for pred, rows in own.items():
             for row, sign in rows.items():
                 if sign > 0:
@@ -321,25 +323,34 @@ class _Layer:
         self._run()
         return self._produced()
 
-    def _swap(self, changes, back: bool) -> None:
-        """Put the changed lower relations into their state before the change (back) or after it."""
-        if back:
-            self._held = {}
+    def _undo(self, changes) -> dict:
+        """Put the changed lower relations back into their state before the change; returns the
+        provenance of the added facts, which `_redo` puts back."""
+        held = {}
         for pred, (added, removed) in changes.items():
             rel = self.relations[pred]
-            if back:
-                for row in added:
-                    self._held[(pred, row)] = rel.facts.get(row)
-                    rel.discard(row)
-                for row in removed:
-                    rel.insert(row, None)
-            else:
-                for row in removed:
-                    rel.discard(row)
-                for row in added:
-                    rel.insert(row, self._held[(pred, row)])
+            for row in added:
+                held[(pred, row)] = rel.facts.get(row)
+                rel.discard(row)
+            for row in removed:
+                rel.insert(row, None)
+        return held
+
+    def _redo(self, changes, held: dict) -> None:
+        for pred, (added, removed) in changes.items():
+            rel = self.relations[pred]
+            for row in removed:
+                rel.discard(row)
+            for row in added:
+                rel.insert(row, held[(pred, row)])
 
     # -- the algorithm ----------------------------------------------------------------------
+
+    def _begin(self) -> None:
+        """Start an update: its net changes, its work and the facts it touches are counted afresh."""
+        self.changes: dict[str, dict[tuple, int]] = {}
+        self.work = 0
+        self.touched: set[tuple[str, tuple]] = set()
 
     def _value(self, prov) -> int:
         if prov is None:
@@ -515,13 +526,7 @@ class _Layer:
 
     def _produced(self) -> dict:
         """This layer's net changes, as (added, removed) per predicate, for the layers above."""
-        out = {}
-        for pred, delta in self.changes.items():
-            added = {row for row, s in delta.items() if s > 0}
-            removed = {row for row, s in delta.items() if s < 0}
-            if added or removed:
-                out[pred] = (added, removed)
-        return out
+        return {pred: _split(delta) for pred, delta in self.changes.items() if delta}
 
 
 class _BoundedModel(Model):

@@ -329,3 +329,26 @@ def cell_facts(world: World, cells: Iterable[Cell], preds: Iterable[str]) -> set
                 facts_here.append((world.legend[cell], cell))
         out.update(f for f in facts_here if f[0] in wanted)
     return out
+
+
+def changed_facts(before: World, after: World, cells: Iterable[Cell], preds: Iterable[str]):
+    """The grid facts of `preds` that redrawing `cells` adds and removes, as `(added, removed)`,
+    each `{pred: [args, ...]}`: the cells' own facts, and `key_bit` when the letters changed.
+
+    >>> from crl.errors import Source
+    >>> w = decode("S.#G", Span(Source("w.crl", ""), 1, 1, 1, 2))
+    >>> changed_facts(w, redraw(w, {(2, 0): "a"}), [(2, 0)], ["wall", "floor", "key", "key_bit"])
+    ({'floor': [(2, 0)], 'key': [('a', 2, 0)], 'key_bit': [('a', 1)]}, {'wall': [(2, 0)]})
+    """
+    wanted = set(preds)
+    old, new = cell_facts(before, cells, wanted), cell_facts(after, cells, wanted)
+    if "key_bit" in wanted:
+        old |= {("key_bit", row) for row in before.key_bits().items()}
+        new |= {("key_bit", row) for row in after.key_bits().items()}
+    added: dict[str, list] = {}
+    removed: dict[str, list] = {}
+    for pred, row in sorted(new - old):
+        added.setdefault(pred, []).append(row)
+    for pred, row in sorted(old - new):
+        removed.setdefault(pred, []).append(row)
+    return added, removed

@@ -21,7 +21,7 @@ import dataclasses
 import time
 
 from crl.engine.maintain import Maintained
-from crl.grid import Simulator, cell_facts, redraw
+from crl.grid import Simulator, changed_facts, redraw
 from crl.program import Program
 from crl.proof import Proof
 from crl.syntax import nodes as n
@@ -41,6 +41,9 @@ class Replanner:
     def __init__(self, program: Program):
         self.world = world_of(program)
         self._lemmas: dict = {}
+        self._proved: set = set()
+        self._proved_for = None
+        self.plan: Plan | None = None
         started = time.perf_counter()
         self._maintained = Maintained(program, goals=["plan_goal"], stop_when="plan_goal")
         self.search_seconds = time.perf_counter() - started  # the search alone, without reading the plan
@@ -56,17 +59,7 @@ class Replanner:
         """Change map characters (`{(x, y): "#"}`, `"."`, a key or door letter, ...) and re-plan."""
         started = time.perf_counter()
         world = redraw(self.world, cells)
-        preds = set(self.program.arities)
-        before, after = cell_facts(self.world, cells, preds), cell_facts(world, cells, preds)
-        if "key_bit" in preds:
-            before |= {("key_bit", row) for row in self.world.key_bits().items()}
-            after |= {("key_bit", row) for row in world.key_bits().items()}
-        add: dict[str, list] = {}
-        remove: dict[str, list] = {}
-        for pred, row in after - before:
-            add.setdefault(pred, []).append(row)
-        for pred, row in before - after:
-            remove.setdefault(pred, []).append(row)
+        add, remove = changed_facts(self.world, world, cells, self.program.arities)
         t0 = time.perf_counter()
         self._maintained.update(add=add, remove=remove)
         self.search_seconds = time.perf_counter() - t0
@@ -79,7 +72,7 @@ class Replanner:
 
     def _read(self, started: float) -> Plan:
         model = self._maintained.model
-        previous = getattr(self, "plan", None)
+        previous = self.plan
         if previous is not None and previous.solvable and self._still_proved(previous, model):
             # No fact of the previous proof changed rank, presence or derivation, and the goal
             # is the only one: the same proof, in the edited model, is the plan's proof again.
@@ -100,10 +93,10 @@ class Replanner:
         touched = self._maintained.touched
         if model.count("plan_goal") != 1 or not model.contains(goal.pred, goal.args):
             return False
-        facts = previous.proof.__dict__.get("_facts")
-        if facts is None:
-            facts = previous.proof.__dict__["_facts"] = {(node.pred, node.args) for node in previous.proof.nodes}
-        return facts.isdisjoint(touched)
+        if self._proved_for is not previous.proof:  # the facts of a proof, gathered once per proof
+            self._proved = {(node.pred, node.args) for node in previous.proof.nodes}
+            self._proved_for = previous.proof
+        return self._proved.isdisjoint(touched)
 
 
 def _redrawn(items, world):
