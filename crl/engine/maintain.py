@@ -42,7 +42,7 @@ import heapq
 from collections import Counter
 
 from crl.engine.compile import compile_probe
-from crl.engine.evaluate import _collector_paused, evaluate, make_relations
+from crl.engine.evaluate import _collector_paused, evaluate
 from crl.engine.model import Model
 from crl.engine.relation import Relation
 from crl.errors import UsageError
