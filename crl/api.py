@@ -18,11 +18,14 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+from crl import __version__
 from crl import checker as _checker
 from crl.engine import Model as _EngineModel
 from crl.engine import evaluate as _evaluate
 from crl.engine import parse_query
+from crl.checker import ProofFormatError
 from crl.errors import CrlError, UsageError
+from crl.output import write, writing
 from crl.program import Program
 
 
@@ -97,4 +100,433 @@ def plan(program: Program):
     return _plan(program)
 
 
-__all__ = ["CrlError", "Model", "Program", "check", "evaluate", "load", "parse", "parse_query", "plan"]
+
+# The commands of the `crl` tool, as functions: each takes what its command line names and gives back text or
+# data; crl/cli.py only parses arguments, calls these, writes the result with `write` and picks the exit code.
+
+STAGES = ("ast", "clauses", "strata", "joins")
+
+
+def show(stage: str, paths, *, code: bool = False) -> str:
+    """What one stage made of the program in `paths`: ast, clauses, strata or joins (`code`: with the
+    generated Python of every join), as the lines `crl show` prints."""
+    if stage not in STAGES:
+        raise UsageError(f"no stage {stage!r}; the stages are {', '.join(STAGES)}")
+    if code and stage != "joins":
+        raise UsageError(f"--code prints the generated Python of joins, not of {stage}",
+                         hint="use `crl show joins --code FILE.crl`")
+    from crl.syntax import nodes as n
+
+    if stage == "ast":
+        from crl.syntax import load_items
+
+        lines = [f"{type(item).__name__}: {item if not isinstance(item, n.GridBlock) else 'grid'}"
+                 f"    % {getattr(item, 'span', None) or ''}"
+                 for path in paths for item in load_items(path)]
+        return "\n".join(lines) + "\n"
+    program = load(*paths)
+    lines: list[str] = []
+    if stage == "clauses":
+        for clause in program.rules:
+            lines.append(f"r{clause.id}: {clause}    % {clause.where}")
+        facts = sum(len(rows) for rows in program.facts.values())
+        lines.append(f"% {_count(len(program.rules), 'rule')}, {_count(facts, 'input fact')} in "
+                     f"{_count(len(program.facts), 'relation')}")
+    elif stage == "strata":
+        derived = program.derived()
+        inputs = sorted(p for p in program.arities if p not in derived)
+        lines.append(f"input: {', '.join(f'{p}/{program.arities[p][0]}' for p in inputs) or '(none)'}")
+        for layer in program.strata.layers:
+            sccs = []
+            for scc in layer.sccs:
+                names = ", ".join(f"{p}/{program.arities[p][0]}" for p in sorted(scc))
+                recursive = any(program.strata.graph.has_edge(a, b) for a in scc for b in scc)
+                sccs.append(f"{{{names}}}" + (" recursive" if recursive else ""))
+            lines.append(f"stratum {layer.index}: " + "; ".join(sccs))
+            lines.extend(f"    r{clause.id}: {clause}" for clause in layer.rules)
+    else:
+        lines = _joins(program, code)
+    return "\n".join(lines) + "\n"
+
+
+def _joins(program: Program, code: bool) -> list[str]:
+    from crl.engine.compile import compile_variant
+    from crl.engine.evaluate import make_relations
+    from crl.engine.joins import plan_rule
+    from crl.syntax import nodes as n
+
+    relations = make_relations(program)
+    lines = []
+    for layer in program.strata.layers:
+        for clause in layer.rules:
+            lines.append(f"r{clause.id}: {clause.text or clause}    % {clause.where}")
+            variants = [None] + [i for i, lit in enumerate(clause.body)
+                                 if isinstance(lit, n.Atom) and lit.pred in layer.predicates]
+            for variant in variants:
+                label = "all facts" if variant is None else f"Δ{clause.body[variant].pred}"
+                lines.append(f"  {label:>12}: " + "; ".join(s.describe() for s in plan_rule(clause, variant)))
+                if code:
+                    # Nothing derived is evaluated here, so only input relations count as complete.
+                    compiled = compile_variant(clause, variant, relations, relations[clause.head.pred], True,
+                                               program.derived())
+                    lines.extend("      " + line for line in compiled.source.splitlines())
+    return lines
+
+
+def _count(number: int, noun: str) -> str:
+    return f"{number} {noun}{'s' * (number != 1)}"
+
+
+@dataclasses.dataclass
+class Answers:
+    """What `crl run` prints: each query with its answer rows, and (`relations`) the relations to list."""
+
+    model: Model
+    queries: list[tuple]            # (query, rows) pairs, rows in answer order
+    relations: list[str] | None     # the predicates to print, or None when only the queries are asked
+
+    def write(self, out, format: str = "text", *, count: bool = False) -> None:
+        """Print to the stream `out` as text, json or csv; `count`: how many answers and facts, not them."""
+        from crl.engine.model import sorted_rows
+
+        writers = {"text": _answers_text, "json": _answers_json, "csv": _answers_csv}
+        if format not in writers:
+            raise UsageError(f"no format {format!r}; the formats are {', '.join(writers)}")
+        model = self.model
+        rows = {p: len(model.relation(p)) if count else sorted_rows(model.relation(p).facts)
+                for p in self.relations or ()}
+        writers[format](self, rows, out, count)
+
+
+def answer(program: Program, queries=None, *, every: bool = False, proofs: bool = True) -> Answers:
+    """Evaluate `program` and answer `queries` (texts; default: the program's own `?-` queries).
+
+    With `every`, or when there are no queries, every derived relation (with `every`: every
+    relation) is listed too; otherwise only what the queries depend on is evaluated.
+    """
+    asked = [parse_query(q, "--query") for q in queries] if queries else list(program.queries)
+    listed = every or not asked
+    goals = None if listed else {atom.pred for q in asked for atom in q.atoms()}
+    model = evaluate(program, proofs=proofs, goals=goals)
+    answered = [model.answers(q) for q in asked]
+    relations = sorted(model.relations() if every else model.program.derived()) if listed else None
+    return Answers(model, answered, relations)
+
+
+def _answers_text(answers: Answers, rows: dict, out, count: bool) -> None:
+    from crl.syntax.nodes import format_value, formatter
+
+    if count:
+        for q, found in answers.queries:
+            out.write(f"{q}  {_count(len(found), 'answer')}\n")
+        for p, number in rows.items():
+            out.write(f"{p}/{answers.model.program.arities[p][0]}: {_count(number, 'fact')}\n")
+        return
+    for q, found in answers.queries:
+        lines = [str(q)]
+        if not q.variables:
+            lines.append("true" if found else "false")
+        else:
+            lines += [", ".join(f"{v} = {format_value(x)}" for v, x in zip(q.variables, row)) for row in found]
+            lines.append(f"({_count(len(found), 'answer')})")
+        out.write("\n".join(lines) + "\n\n")
+    fmt = formatter()
+    for p, facts in rows.items():
+        out.write(f"% {p}: {_count(len(facts), 'fact')}\n")
+        _write_facts(out, p, facts, fmt)
+
+
+def _write_facts(out, pred: str, rows: list[tuple], fmt) -> None:
+    """`pred(a,1).` lines, fast: when every value prints as itself (integers, bare symbols), one
+    %-template per relation formats each row in C; otherwise each value goes through `fmt`."""
+    if not rows:
+        return
+    if not rows[0]:
+        out.write(f"{pred}.\n")
+        return
+    plain = all(type(v) is int or fmt(v) == v for v in {v for row in rows for v in row})
+    if plain:
+        template = pred + "(" + ",".join(["%s"] * len(rows[0])) + ").\n"
+        for start in range(0, len(rows), 65536):
+            out.write("".join([template % row for row in rows[start:start + 65536]]))
+    else:
+        out.writelines(f"{pred}({','.join(map(fmt, row))}).\n" for row in rows)
+
+
+def _answers_json(answers: Answers, rows: dict, out, count: bool) -> None:
+    import json
+
+    if count:
+        data = {"queries": [{"query": str(q), "answers": len(found)} for q, found in answers.queries]}
+    else:
+        data = {"queries": [{"query": str(q), "variables": q.variables,
+                             "answers": [dict(zip(q.variables, row)) for row in found] if q.variables else bool(found)}
+                            for q, found in answers.queries]}
+    if answers.relations is not None:
+        data["relations"] = rows if count else {p: [list(r) for r in facts] for p, facts in rows.items()}
+    out.write(json.dumps(data, indent=1, ensure_ascii=False) + "\n")
+
+
+def _answers_csv(answers: Answers, rows: dict, out, count: bool) -> None:
+    import csv
+
+    writer = csv.writer(out, lineterminator="\n")
+    if count:
+        writer.writerow(["query", "answers"])
+        writer.writerows([str(q), len(found)] for q, found in answers.queries)
+        if answers.relations is not None:
+            writer.writerow(["relation", "facts"])
+            writer.writerows(rows.items())
+        return
+    for q, found in answers.queries:
+        writer.writerow(["query", *q.variables] if q.variables else ["query", "holds"])
+        if q.variables:
+            writer.writerows([str(q), *row] for row in found)
+        else:
+            writer.writerow([str(q), "true" if found else "false"])
+    for p, facts in rows.items():
+        writer.writerows([p, *row] for row in facts)
+
+
+BUNDLE_FORMAT = "crl-proof-bundle"
+
+
+@dataclasses.dataclass
+class Proved:
+    """What `crl prove` found: one proof, every answer's proof (`every`), or one proof of a goal chain."""
+
+    proofs: list                    # the proofs, smallest first; one for a chain
+    chain: object = None            # the `ChainProof` of several goals, else None
+    every: bool = False
+
+    def to_json(self) -> dict:
+        """A `crl-proof` document, or with `every` a `crl-proof-bundle` of one per answer
+        (docs/proof-format.md), which `crl check` reads."""
+        if self.every:
+            return {"format": BUNDLE_FORMAT, "version": 1, "proofs": [p.to_json() for p in self.proofs]}
+        return self.proofs[0].to_json()
+
+    def render(self, format: str) -> str:
+        """The proof as `text`, `json` or `dot`."""
+        import json
+
+        if format == "json":
+            return json.dumps(self.to_json(), indent=1, ensure_ascii=False) + "\n"
+        if format == "dot":
+            return "".join(p.to_dot() for p in self.proofs)
+        if format == "text":
+            return self.chain.to_text() if self.chain is not None else "\n".join(p.to_text() for p in self.proofs)
+        raise UsageError(f"no format {format!r}; the formats are text, json, dot")
+
+    def summary(self) -> str:
+        """One line (a chain: its segments) saying what was proved."""
+        if self.chain is not None:
+            return self.chain.to_text().split("\n\n")[0]
+        first = self.proofs[0]
+        more = f" (+{len(self.proofs) - 1} more answers)" if len(self.proofs) > 1 else ""
+        return f"proved {first.goal.fact}: {_count(first.steps, 'step')}, {_count(first.axioms, 'axiom')}{more}"
+
+
+def prove(program: Program, goals: str, *, every: bool = False) -> Proved:
+    """Prove `goals` from `program`: one atom (`every`: each of its answers), or several separated
+    by ';', proved in order as one proof in which each reuses what the earlier ones established.
+
+    Raises `CrlError` with code `not_derivable` when a goal has no answer.
+    """
+    from crl.proof import goal_atom, prove_chain
+    from crl.proof import prove as _prove
+
+    texts = [g for g in goals.split(";") if g.strip()]
+    if not texts:
+        raise UsageError("no goal given", hint="name an atom, e.g. 'path(a, d)'")
+    atoms = [goal_atom(g) for g in texts]
+    if every and len(texts) > 1:
+        raise UsageError("--all proves every answer of one goal, not of a chain of goals",
+                         hint="drop --all, or name one goal")
+    model = evaluate(program, goals=[atom.pred for atom in atoms])
+    if len(texts) > 1:
+        chain = prove_chain(model, texts)
+        return Proved([chain.proof], chain)
+    return Proved(_prove(model, texts[0], every=every), every=every)
+
+
+def plan_via(program: Program, subgoals: str):
+    """An optimal plan through `subgoals` ('has_key(a); at(3, 4)') in order, then to a goal (docs/chaining.md).
+    `.plan` is the `Plan`, `.segments` one per subgoal, `.optimum` the unconstrained optimal length."""
+    from crl.planning.chain import plan_via as _plan_via
+
+    return _plan_via(program, subgoals)
+
+
+LARGE_MAP = 100     # a map wider or taller than this many cells is printed only on request
+
+
+def plan_text(result, *, show_map: bool | None = None) -> str:
+    """A plan (or a `plan_via` result) as `crl plan` prints it: the map with the path, the steps, the total.
+    `show_map`: print the map; by default only when it is at most `LARGE_MAP` cells wide and tall."""
+    from crl.planning import describe
+    from crl.planning.chain import ViaPlan
+
+    world = result.plan.world if isinstance(result, ViaPlan) else result.world
+    if show_map is None:
+        show_map = max(world.width, world.height) <= LARGE_MAP
+    if isinstance(result, ViaPlan):
+        return result.describe(show_map=show_map)
+    return describe(result, show_map=show_map)
+
+
+def plan_json(result) -> dict:
+    """A plan (or a `plan_via` result) as `crl plan --format json` prints it."""
+    from crl.planning import to_json
+    from crl.planning.chain import ViaPlan
+
+    if not isinstance(result, ViaPlan):
+        return to_json(result)
+    data = to_json(result.plan)
+    data["segments"] = [{"subgoal": seg.subgoal, "length": seg.length, "end": list(seg.end), "lemma": seg.lemma}
+                        for seg in result.segments]
+    data["optimum"] = result.optimum
+    return data
+
+
+def plan_svg(result) -> str:
+    """The map and the plan's path (keys picked up, doors opened) as an SVG picture."""
+    from crl.grid import events, render_svg
+
+    pickups, openings = events(result.world, result.path) if result.solvable else ([], [])
+    return render_svg(result.world, result.path or None, pickups, openings)
+
+
+def compare(program: Program, *, episodes: int | None = None, seeds: int = 5, label: str = "", progress=None,
+            out: str | Path | None = None):
+    """The paper's experiment (docs/experiment.md): the planner once, Q-learning for `episodes`
+    (default 5000) on each of `seeds` seeds, in one simulator; `progress(done, total)` counts episodes.
+    With `out`, comparison.json and the figures are written into that folder. Returns the comparison
+    and the paths written.
+
+    Every option, and whether figures can be drawn, is checked before any work. Raises `CrlError`
+    with code `unreachable_goal` when no goal is reachable.
+    """
+    import json
+
+    from crl.planning.experiment import compare as _compare
+    from crl.planning.figures import require_matplotlib, write_figures
+    from crl.planning.qlearning import QConfig
+
+    if episodes is not None and episodes < 1:
+        raise UsageError(f"--episodes needs at least 1, got {episodes}")
+    if not 1 <= seeds <= MAX_SEEDS:
+        raise UsageError(f"--seeds needs 1 to {MAX_SEEDS}, got {seeds}")
+    config = QConfig(episodes=episodes, seed=0) if episodes is not None else QConfig()
+    if out is not None:
+        require_matplotlib()
+        out = Path(out)
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"cannot write {out}: it is a file, not a folder",
+                             hint="--out names a folder for comparison.json and the figures")
+    world = plan(program).world  # with the cells and moves the world's rules block, for the simulator
+    comparison = _compare(world, lambda _world: plan(program), config, range(seeds), label=label, progress=progress)
+    if out is None:
+        return comparison, []
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise UsageError(f"cannot write {out}: {err.strerror or err}") from None
+    write(out / "comparison.json", json.dumps(comparison_json(comparison), indent=1) + "\n")
+    return comparison, [out / "comparison.json", *write_figures(comparison, world, out)]
+
+
+MAX_SEEDS = 10_000
+
+
+def progress_bar(stream, label: str = ""):
+    """A one-line progress bar for `compare`'s `progress`, drawn on `stream` only when it is a terminal."""
+    from crl.planning.experiment import ProgressBar
+
+    return ProgressBar(stream, label)
+
+
+def comparison_json(comparison) -> dict:
+    """The comparison as `crl compare --format json` prints it."""
+    from crl.planning.experiment import to_json
+
+    return to_json(comparison)
+
+
+def comparison_table(comparison) -> str:
+    """The comparison as the table `crl compare` prints."""
+    from crl.planning.experiment import render_table
+
+    table = render_table(comparison)
+    return table if table.endswith("\n") else table + "\n"
+
+
+def read_proof(path: str | Path) -> dict:
+    """The JSON of a proof file (a `crl-proof`, or a `crl-proof-bundle`), parsed as the checker parses it.
+    Raises `ProofFormatError`, naming the file, when it cannot be read or is not a JSON object."""
+    from crl.checker.schema import parse_json
+
+    try:
+        data = parse_json(Path(path).read_bytes())
+    except OSError as err:
+        raise ProofFormatError(f"{path}: cannot read: {err.strerror or err}") from None
+    except ProofFormatError as err:
+        raise ProofFormatError(f"{path}: {err}") from None
+    if not isinstance(data, dict):
+        raise ProofFormatError(f"{path}: top level: expected an object (a crl-proof or a {BUNDLE_FORMAT}), "
+                               f"got {type(data).__name__}")
+    return data
+
+
+def check_file(path: str | Path, program: Program | None = None) -> list:
+    """The checker's verdict on each proof of a proof file: one for a `crl-proof`, one per proof
+    of a `crl-proof-bundle`. Raises `ProofFormatError`, naming the file, for a file that is neither."""
+    data = read_proof(path)
+    proofs = [data]
+    if data.get("format") == BUNDLE_FORMAT:
+        proofs = data.get("proofs")
+        if data.get("version") != 1 or not isinstance(proofs, list) or not proofs:
+            raise ProofFormatError(f'{path}: a {BUNDLE_FORMAT} needs "version": 1 and a non-empty list "proofs"')
+    try:
+        return [check(proof, program) for proof in proofs]
+    except ProofFormatError as err:
+        raise ProofFormatError(f"{path}: {err}") from None
+
+
+def explain(path: str | Path, *, goal: str | None = None) -> tuple[bool, str]:
+    """The chain behind a plan (a world file) or a proof (a proof file, or a program and its `goal`),
+    docs/chaining.md: (False for an unsolvable world, the text). A proof that does not check is a
+    `CrlError` with code `invalid_proof`, a goal not derivable one with code `not_derivable`."""
+    from crl.planning.chain import explain_text, summarize, summarize_json
+
+    path = str(path)
+    if path.endswith(".json"):
+        if goal is not None:
+            raise UsageError(f"--goal names a goal of a program; {path} is a proof file, which has its goal",
+                             hint=f"drop --goal: crl explain {path}")
+        data = read_proof(path)
+        if data.get("format") == BUNDLE_FORMAT:
+            raise UsageError(f"{path} is a {BUNDLE_FORMAT}; explain reads one proof",
+                             hint="prove the answer to explain on its own: crl prove GOAL FILE.crl -o proof.json")
+        try:
+            result = check(data)
+        except ProofFormatError as err:
+            raise ProofFormatError(f"{path}: {err}") from None
+        if not result.valid:
+            raise CrlError(f"not explained, the proof does not check: {result.message}", code="invalid_proof")
+        return True, summarize_json(data)
+    program = load(path)
+    if program.world is not None:
+        if goal is not None:
+            raise UsageError(f"--goal is for a program without a grid block; {path} is a world, explained by its plan",
+                             hint=f"drop --goal: crl explain {path}")
+        result = plan(program)
+        return result.solvable, explain_text(result)
+    if goal is None:
+        raise UsageError(f"{path} has no grid block: name a goal to explain, e.g. --goal 'path(a, d)'")
+    return True, summarize(prove(program, goal).proofs[0])
+
+
+__all__ = ["__version__", "CrlError", "Model", "ProofFormatError", "Program", "check", "evaluate", "load", "parse", "parse_query",
+           "plan", "answer", "check_file", "compare", "explain", "plan_json", "plan_svg", "plan_text", "plan_via",
+           "prove", "read_proof", "show", "write", "writing"]

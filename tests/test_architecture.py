@@ -1,7 +1,8 @@
 """The house rules, enforced: dependencies point one way, and the checker stands alone.
 
 errors <- syntax <- program <- engine <- proof <- planning <- api <- cli, with grid below
-program and beside planning; the checker imports nothing from crl but itself.
+program and beside planning, and output (writing files and stdout) just above errors; the
+checker imports nothing from crl but itself; the CLI reaches everything through the api.
 """
 
 from __future__ import annotations
@@ -16,15 +17,16 @@ ROOT = Path(__file__).resolve().parents[1] / "crl"
 
 ALLOWED = {
     "errors": set(),
+    "output": {"errors"},
     "syntax": {"errors"},
     "grid": {"errors"},
     "program": {"errors", "syntax", "grid"},
     "engine": {"errors", "syntax", "program"},
     "proof": {"errors", "syntax", "program", "engine"},
-    "planning": {"errors", "syntax", "program", "engine", "proof", "grid", "checker"},
+    "planning": {"errors", "syntax", "program", "engine", "proof", "grid", "checker", "output"},
     "checker": set(),
-    "api": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker"},
-    "cli": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "api"},
+    "api": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "output"},
+    "cli": {"errors", "api"},
     "__init__": {"api", "errors"},
 }
 
@@ -34,8 +36,8 @@ def _room(path: Path) -> str:
     return rel.parts[0] if len(rel.parts) > 1 else rel.stem
 
 
-def _crl_imports(path: Path) -> list[tuple[int, str]]:
-    tree = ast.parse(path.read_text(encoding="utf-8"))
+def _crl_imports(source: str) -> list[tuple[int, str]]:
+    tree = ast.parse(source)
     found = []
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -53,19 +55,28 @@ def _crl_imports(path: Path) -> list[tuple[int, str]]:
 FILES = sorted(ROOT.rglob("*.py"))
 
 
+def violations(room: str, source: str, name: str = "<source>") -> list[str]:
+    """Each import in `source` (a module of `room`) that the arrows forbid, as `name:line: ...`."""
+    allowed = ALLOWED[room] | {room}
+    found = []
+    for line, module in _crl_imports(source):
+        if module == "crl.<relative>":
+            found.append(f"{name}:{line}: a relative import; name the module")
+        elif module.startswith("crl.") and not (module == "crl.__version__" and room != "cli"):
+            target = module.split(".")[1]
+            if target not in allowed:
+                found.append(f"{name}:{line}: {room} must not import crl.{target}")
+    return found
+
+
 @pytest.mark.parametrize("path", FILES, ids=lambda p: str(p.relative_to(ROOT)))
 def test_dependencies_point_one_way(path):
-    room = _room(path)
-    allowed = ALLOWED[room] | {room}
-    for line, module in _crl_imports(path):
-        if module.startswith("crl.") and module != "crl.__version__":
-            target = module.split(".")[1]
-            assert target in allowed, f"{path.relative_to(ROOT)}:{line}: {room} must not import crl.{target}"
+    assert violations(_room(path), path.read_text(encoding="utf-8"), str(path.relative_to(ROOT))) == []
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "checker").rglob("*.py")), ids=lambda p: p.name)
 def test_checker_uses_only_the_standard_library(path):
-    for line, module in _crl_imports(path):
+    for line, module in _crl_imports(path.read_text(encoding="utf-8")):
         top = module.split(".")[0]
         if module.startswith("crl.checker") or module == "crl.<relative>":
             continue
@@ -73,9 +84,14 @@ def test_checker_uses_only_the_standard_library(path):
         assert top != "crl", f"crl/checker/{path.name}:{line} imports {module}"
 
 
-def test_the_enforcer_can_fail(tmp_path):
-    bad = tmp_path / "bad.py"
-    bad.write_text("from crl.engine import evaluate\nimport numpy\n")
+def test_the_enforcer_can_fail():
+    bad = "import json\nfrom crl.engine import evaluate\nimport numpy\n"
     modules = [m for _, m in _crl_imports(bad)]
     assert "crl.engine" in modules and "numpy" in modules
     assert "numpy" not in sys.stdlib_module_names
+    assert violations("cli", bad, "cli.py") == ["cli.py:2: cli must not import crl.engine"]
+    assert violations("api", bad, "api.py") == []
+    assert violations("syntax", "from crl import planning\n", "s.py") == ["s.py:1: syntax must not import crl.planning"]
+    assert violations("cli", "from crl import api, __version__\nimport crl.errors\n", "cli.py") == \
+        ["cli.py:1: cli must not import crl.__version__"]
+    assert violations("engine", "from . import joins\n", "e.py") == ["e.py:1: a relative import; name the module"]

@@ -50,12 +50,12 @@ class ViaPlan:
     segments: list[Segment]
     optimum: int | None             # the unconstrained optimal length
 
-    def describe(self) -> str:
+    def describe(self, *, show_map: bool = True) -> str:
         from crl.planning.plan import describe
 
         if not self.plan.solvable:
-            return describe(self.plan)
-        lines = [describe(self.plan).rstrip("\n"), ""]
+            return describe(self.plan, show_map=show_map)
+        lines = [describe(self.plan, show_map=show_map).rstrip("\n"), ""]
         start = 0
         for i, seg in enumerate(self.segments, start=1):
             lines.append(f"segment {i}: {seg.subgoal}: steps {start + 1}-{start + seg.length} "

@@ -6,17 +6,20 @@ the text and SVG pictures of a world (`crl.grid.render`).
 
 Invariant: matplotlib is optional. It is imported only inside these functions, drawing goes
 through the Agg canvas on a fresh `Figure` (never pyplot, so no global backend or figure
-state is touched), and a missing matplotlib is a UsageError that says what to install.
+state is touched), and a missing matplotlib is a UsageError that says what to install. Files are
+written with `crl.output.write`, like every other output.
 """
 
 from __future__ import annotations
 
+import io
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from crl.errors import UsageError
 from crl.grid import events
+from crl.output import write
 
 _WALL, _FLOOR, _BLOCKED, _PLAN = "#3b3b3b", "#ffffff", "#c0504d", "#1f5fbf"
 _KEY, _DOOR, _GOAL, _START, _LEARNER = "#d4a017", "#8b5a2b", "#2e8b57", "#1f5fbf", "#d9541e"
@@ -34,11 +37,21 @@ def _matplotlib():
     return Figure, FigureCanvasAgg, colors
 
 
+def require_matplotlib() -> None:
+    """Raise the UsageError that names the extra to install, before any work that ends in a figure."""
+    _matplotlib()
+
+
 def _save(figure, canvas_class, path) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise UsageError(f"cannot write {path}: {err.strerror or err}") from None
     canvas_class(figure)
-    figure.savefig(path, dpi=150)
+    picture = io.BytesIO()
+    figure.savefig(picture, dpi=150, format=path.suffix.lstrip(".") or "png")
+    write(path, picture.getvalue())
     return path
 
 

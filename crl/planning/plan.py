@@ -190,13 +190,16 @@ def explain_unsolvable(program: Program, world: World) -> str:
     return f"goal not reachable: {region}; " + "; ".join(parts)
 
 
-def describe(result: Plan) -> str:
-    """The plan as a person reads it: the map with the path, numbered steps, the total."""
+def describe(result: Plan, *, show_map: bool = True) -> str:
+    """The plan as a person reads it: the map with the path (unless not `show_map`), numbered steps, the total."""
     from crl.grid import render_text
 
+    world = result.world
+    drawn = render_text(world, result.path if result.solvable else None) if show_map else \
+        f"(the {world.width}x{world.height} map is not shown; --map prints it)"
     if not result.solvable:
-        return render_text(result.world) + "\n" + result.explanation + "\n"
-    lines = [render_text(result.world, result.path), ""]
+        return drawn + "\n" + result.explanation + "\n"
+    lines = [drawn, ""]
     lines += [str(step) for step in result.steps]
     invalid = result.invalid_actions
     keys = ", ".join(result.keys) if result.keys else "none"
