@@ -227,7 +227,8 @@ def main(argv: list[str] | None = None) -> int:
         return args.handler(args)
     except CrlError as exc:
         if exc.code in NO_CODES:
-            print(f"{exc.code.replace('_', ' ')}: {exc.message}", file=sys.stderr)
+            print(f"{exc.code.replace('_', ' ')}: {exc.message}" + (f"\nhint: {exc.hint}" if exc.hint else ""),
+                  file=sys.stderr)
             return 1
         print(str(exc), file=sys.stderr)
         return 2
