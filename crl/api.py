@@ -467,14 +467,14 @@ def read_proof(path: str | Path) -> dict:
     from crl.checker.schema import parse_json
 
     try:
-        data = parse_json(Path(path).read_bytes())
+        raw = Path(path).read_bytes()
+        data = parse_json(raw)
+        if not isinstance(data, dict):
+            _checker.check(raw)  # raises, naming what the top level is instead
     except OSError as err:
         raise ProofFormatError(f"{path}: cannot read: {err.strerror or err}") from None
     except ProofFormatError as err:
         raise ProofFormatError(f"{path}: {err}") from None
-    if not isinstance(data, dict):
-        raise ProofFormatError(f"{path}: top level: expected an object (a crl-proof or a {BUNDLE_FORMAT}), "
-                               f"got {type(data).__name__}")
     return data
 
 
@@ -487,6 +487,9 @@ def check_file(path: str | Path, program: Program | None = None) -> list:
         proofs = data.get("proofs")
         if data.get("version") != 1 or not isinstance(proofs, list) or not proofs:
             raise ProofFormatError(f'{path}: a {BUNDLE_FORMAT} needs "version": 1 and a non-empty list "proofs"')
+        for i, proof in enumerate(proofs):
+            if not isinstance(proof, dict):
+                raise ProofFormatError(f"{path}: proofs[{i}]: expected a JSON object, a crl-proof")
     try:
         return [check(proof, program) for proof in proofs]
     except ProofFormatError as err:

@@ -15,6 +15,7 @@ directory (a device, a FIFO) is opened and written directly.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import stat
 import sys
@@ -38,9 +39,35 @@ def _umask() -> int:
     return mask
 
 
+class _Sink:
+    """A stream over a binary one that writes all it is given or raises. Python's buffered writer reports a
+    short write (a file-size limit reached: the rest is refused) only in its return value, which its text
+    streams ignore, so the rest would be lost without an error."""
+
+    def __init__(self, binary: IO[bytes], encoding: str = "utf-8", errors: str = "strict"):
+        self.binary, self.encoding, self.errors = binary, encoding, errors
+
+    def write(self, data: str | bytes) -> int:
+        view = memoryview(data.encode(self.encoding, self.errors) if isinstance(data, str) else data)
+        while view:
+            written = self.binary.write(view)
+            if not written:
+                raise OSError(errno.EIO, "the write made no progress")
+            view = view[written:]
+        return len(data)
+
+    def writelines(self, lines) -> None:
+        for line in lines:
+            self.write(line)
+
+    def flush(self) -> None:
+        self.binary.flush()
+
+
 @contextlib.contextmanager
-def writing(path: str | os.PathLike | None, *, binary: bool = False) -> Iterator[IO]:
-    """A stream to `path` (None: standard output), committed when the block ends without an error.
+def writing(path: str | os.PathLike | None) -> Iterator[_Sink]:
+    """A stream to `path` (None: standard output) that takes text (as UTF-8; stdout: in its encoding) or bytes,
+    committed when the block ends without an error.
 
     >>> import os
     >>> with writing("out.txt") as out:
@@ -52,7 +79,7 @@ def writing(path: str | os.PathLike | None, *, binary: bool = False) -> Iterator
     crl.errors.UsageError: error[usage_error]: cannot write .: Is a directory
     """
     if path is None:
-        with _stdout(binary) as stream:
+        with _stdout() as stream:
             yield stream
         return
     name = os.fsdecode(path)
@@ -69,8 +96,8 @@ def writing(path: str | os.PathLike | None, *, binary: bool = False) -> Iterator
         raise UsageError(f"cannot write {name}: Is a directory")
     if mode is not None and not stat.S_ISREG(mode):
         try:
-            with open(target, "wb" if binary else "w", **({} if binary else _TEXT)) as stream:
-                yield stream
+            with open(target, "wb") as stream:
+                yield _Sink(stream)
         except OSError as err:
             raise _cannot(name, err) from None
         return
@@ -79,8 +106,8 @@ def writing(path: str | os.PathLike | None, *, binary: bool = False) -> Iterator
     except OSError as err:
         raise _cannot(name, err) from None
     try:
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else _TEXT)) as stream:
-            yield stream
+        with os.fdopen(fd, "wb") as stream:
+            yield _Sink(stream)
         os.chmod(tmp, stat.S_IMODE(mode) if mode is not None else 0o666 & ~_umask())
         os.replace(tmp, target)
     except OSError as err:
@@ -90,15 +117,15 @@ def writing(path: str | os.PathLike | None, *, binary: bool = False) -> Iterator
             os.unlink(tmp)
 
 
-_TEXT = {"encoding": "utf-8", "newline": "\n"}
-
-
 @contextlib.contextmanager
-def _stdout(binary: bool) -> Iterator[IO]:
-    stream = sys.stdout.buffer if binary else sys.stdout
+def _stdout() -> Iterator[_Sink]:
+    stream = sys.stdout
     try:
-        yield stream
-        stream.flush()
+        stream.flush()  # what print() left in the text layer comes first
+        sink = _Sink(stream.buffer, stream.encoding, stream.errors or "strict") if hasattr(stream, "buffer") \
+            else stream  # a stream without bytes underneath (a test's capture) takes text as it is
+        yield sink
+        sink.flush()
     except OSError as err:
         # What could not be written stays in the buffer, and Python would fail again flushing it at
         # exit: point the descriptor at /dev/null so that the error is reported once, here.
@@ -113,5 +140,5 @@ def _stdout(binary: bool) -> Iterator[IO]:
 
 def write(path: str | os.PathLike | None, data: str | bytes) -> None:
     """Write a whole text (or bytes) to `path`, or to standard output when `path` is None."""
-    with writing(path, binary=isinstance(data, bytes)) as stream:
+    with writing(path) as stream:
         stream.write(data)

@@ -3,9 +3,13 @@ every output that cannot be written reported as such, and no option silently ign
 
 from __future__ import annotations
 
+import json
+import os
 import re
+import stat
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import pytest
@@ -17,10 +21,10 @@ GRAPH = ROOT / "examples" / "graph.crl"
 WORLDS = ROOT / "worlds"
 
 
-def crl(*args, cwd=None, **kwargs) -> subprocess.CompletedProcess:
-    """The installed command, in its own process (as a user runs it)."""
-    return subprocess.run([sys.executable, "-m", "crl.cli", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, **kwargs)
+def crl(*args, **kwargs) -> subprocess.CompletedProcess:
+    """The command in its own process, as a user runs it; stdout and stderr captured unless given."""
+    streams = {"stdout": subprocess.PIPE, "stderr": subprocess.PIPE}
+    return subprocess.run([sys.executable, "-m", "crl.cli", *map(str, args)], text=True, **(streams | kwargs))
 
 
 def test_the_readme_and_help_give_the_exit_codes_of_the_code():
@@ -43,3 +47,144 @@ def test_the_readme_and_help_give_the_exit_codes_of_the_code():
 def test_a_no_is_exit_1_in_every_command(args, capsys):
     assert cli.main([str(a) for a in args]) == 1
     assert "Traceback" not in capsys.readouterr().err
+
+
+# Output that cannot be written -----------------------------------------------------------------------------
+
+def _full_disk_commands(tmp: Path) -> list[list]:
+    proof = tmp / "proof.json"
+    assert cli.main(["prove", "path(a, d)", str(GRAPH), "-o", str(proof)]) == 0
+    return [["run", GRAPH], ["show", "joins", GRAPH], ["prove", "path(a, d)", GRAPH],
+            ["plan", WORLDS / "paper.crl"], ["compare", WORLDS / "paper.crl", "--episodes", "20", "--seeds", "1"],
+            ["explain", GRAPH, "--goal", "path(a, d)"], ["explain", proof], ["check", proof]]
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full on this system")
+def test_stdout_to_a_full_disk_is_exit_2_in_every_command(tmp_path, capsys):
+    for args in _full_disk_commands(tmp_path):
+        with open("/dev/full", "w") as full:
+            done = crl(*args, stdout=full, stderr=subprocess.PIPE)
+        assert (done.returncode, done.stderr) == (2, "error[usage_error]: cannot write <stdout>: No space left "
+                                                     "on device\n"), args
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full on this system")
+def test_the_standalone_checker_to_a_full_disk_is_exit_2(tmp_path):
+    proof = tmp_path / "proof.json"
+    assert cli.main(["prove", "path(a, d)", str(GRAPH), "-o", str(proof)]) == 0
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "crl.checker", str(proof)], stdout=full, stderr=subprocess.PIPE,
+                              text=True)
+    assert (done.returncode, done.stderr) == (2, "error: cannot write <stdout>: No space left on device\n")
+
+
+def test_files_that_cannot_be_written_are_exit_2(tmp_path, capsys):
+    existing = tmp_path / "results"
+    existing.write_text("kept\n")
+    cases = [
+        (["prove", "path(a, d)", GRAPH, "-o", tmp_path], f"cannot write {tmp_path}: Is a directory"),
+        (["prove", "path(a, d)", GRAPH, "-o", tmp_path / "no" / "p.json"],
+         f"cannot write {tmp_path / 'no' / 'p.json'}: No such file or directory"),
+        (["plan", WORLDS / "paper.crl", "--svg", tmp_path], f"cannot write {tmp_path}: Is a directory"),
+        (["compare", WORLDS / "paper.crl", "--out", existing], f"cannot write {existing}: it is a file"),
+    ]
+    if Path("/proc/self").is_dir():
+        cases.append((["prove", "path(a, d)", GRAPH, "-o", "/proc/crl-test.json"], "cannot write /proc/crl-test.json: "))
+    for args, message in cases:
+        assert cli.main([str(a) for a in args]) == 2, args
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err, (args, err)
+    assert existing.read_text() == "kept\n"
+
+
+def test_a_file_size_limit_is_exit_2_and_leaves_the_old_file(tmp_path):
+    old = tmp_path / "proof.json"
+    old.write_text("old\n")
+    limited = f"ulimit -f 2; exec {sys.executable} -m crl.cli"
+    for redirect in (f"-o {old}", f"--format json > {tmp_path / 'stdout.json'}"):
+        done = subprocess.run(["bash", "-c", f"{limited} prove 'path(a, d)' {GRAPH} {redirect}"], capture_output=True,
+                              text=True)
+        assert done.returncode == 2 and "File too large" in done.stderr, (redirect, done.stderr)
+    assert old.read_text() == "old\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["proof.json", "stdout.json"]  # no temporary file left
+
+
+def _as_another_user() -> dict:
+    """subprocess arguments that run as a user other than root, or a skip."""
+    if os.geteuid() != 0:
+        return {}
+    try:
+        probe = subprocess.run([sys.executable, "-c", "import crl"], user="nobody", capture_output=True)
+    except (OSError, KeyError) as err:
+        pytest.skip(f"as root, and python cannot run as nobody here: {err}")
+    if probe.returncode:
+        pytest.skip("as root, and crl cannot be imported as nobody here")
+    return {"user": "nobody"}
+
+
+def test_a_read_only_directory_is_exit_2(tmp_path):
+    kwargs = _as_another_user()
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o555)
+    tmp_path.chmod(0o755)
+    done = crl("prove", "path(a, d)", GRAPH, "-o", folder / "p.json", **kwargs)
+    assert done.returncode == 2 and f"cannot write {folder / 'p.json'}: Permission denied" in done.stderr
+
+
+def test_o_writes_through_a_symbolic_link_and_into_a_fifo(tmp_path, capsys):
+    target = tmp_path / "target.json"
+    link = tmp_path / "link.json"
+    link.symlink_to(target)
+    assert cli.main(["prove", "path(a, d)", str(GRAPH), "-o", str(link)]) == 0
+    assert link.is_symlink() and cli.main(["check", str(target)]) == 0
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    received = []
+    reader = threading.Thread(target=lambda: received.append(fifo.read_bytes()))
+    reader.start()
+    assert cli.main(["prove", "path(a, d)", str(GRAPH), "-o", str(fifo)]) == 0
+    reader.join(10)
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    assert json.loads(received[0])["format"] == "crl-proof"
+
+
+def test_created_files_honour_the_umask_and_existing_files_keep_their_mode(tmp_path, capsys):
+    old_mask = os.umask(0o027)
+    try:
+        new, kept = tmp_path / "new.json", tmp_path / "kept.json"
+        kept.write_text("{}")
+        kept.chmod(0o604)
+        for path in (new, kept):
+            assert cli.main(["prove", "path(a, d)", str(GRAPH), "-o", str(path)]) == 0
+        svg = tmp_path / "plan.svg"
+        assert cli.main(["plan", str(WORLDS / "paper.crl"), "--svg", str(svg)]) == 0
+    finally:
+        os.umask(old_mask)
+    assert [stat.S_IMODE(p.stat().st_mode) for p in (new, kept, svg)] == [0o640, 0o604, 0o640]
+
+
+def test_two_outputs_to_one_file_are_refused_before_any_work(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "sub").mkdir()
+    assert cli.main(["plan", str(WORLDS / "paper.crl"), "--svg", "p.json", "-o", "sub/../p.json"]) == 2
+    assert "two outputs to one file" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == [tmp_path / "sub"]
+
+
+def test_all_answers_go_to_one_bundle_that_both_checkers_read(tmp_path, capsys):
+    bundle = tmp_path / "all.json"
+    assert cli.main(["prove", "path(a, X)", str(GRAPH), "--all", "-o", str(bundle)]) == 0
+    data = json.loads(bundle.read_text())
+    assert data["format"] == "crl-proof-bundle" and len(data["proofs"]) == 4
+    capsys.readouterr()
+    assert cli.main(["check", str(bundle), "--program", str(GRAPH)]) == 0
+    assert capsys.readouterr().out.count(": valid: path(a,") == 4
+    alone = subprocess.run([sys.executable, "-m", "crl.checker", str(bundle)], capture_output=True, text=True)
+    assert alone.returncode == 0 and alone.stdout.count(": valid: ") == 4
+    data["proofs"][2]["nodes"][-1]["fact"]["args"][1] = "zz"
+    bundle.write_text(json.dumps(data))
+    assert cli.main(["check", str(bundle)]) == 1
+    assert "proof 3 of 4: invalid" in capsys.readouterr().out
+    alone = subprocess.run([sys.executable, "-m", "crl.checker", str(bundle)], capture_output=True, text=True)
+    assert alone.returncode == 1 and "proof 3 of 4: invalid" in alone.stdout

@@ -1,16 +1,43 @@
 """`python -m crl.checker PROOF.json`: print the verdict; exit 0 valid, 1 invalid, 2 unreadable or malformed.
 
-The verdict is one line on stdout; a malformed or unreadable file gives `error: ...` on stderr. No traceback is
-ever printed: the input may be hostile, and a crash must not look like either verdict.
+The verdict is one line on stdout (a `crl-proof-bundle`: one line per proof, and valid only if all are); a
+malformed or unreadable file, or a verdict that cannot be written, gives `error: ...` on stderr and exit 2. No
+traceback is ever printed: the input may be hostile, and a crash must not look like either verdict.
 """
 
 from __future__ import annotations
 
+import errno
+import os
 import sys
 
-from crl.checker import ProofFormatError, check_file
+from crl.checker import ProofFormatError, Result, check
+from crl.checker.schema import parse_json
 
 USAGE = "usage: python -m crl.checker PROOF.json"
+BUNDLE = "crl-proof-bundle"
+
+
+def verdicts(path: str) -> list[Result]:
+    """The verdict on each proof of the file: one for a `crl-proof`, one per proof of a `crl-proof-bundle`
+    (docs/proof-format.md). Every error, reading included, is a ProofFormatError naming the path."""
+    try:
+        with open(path, "rb") as file:
+            raw = file.read()
+        data = parse_json(raw)
+        if not isinstance(data, dict) or data.get("format") != BUNDLE:
+            return [check(data if isinstance(data, dict) else raw)]  # the checker names what is wrong
+        proofs = data.get("proofs")
+        if data.get("version") != 1 or not isinstance(proofs, list) or not proofs:
+            raise ProofFormatError(f'a {BUNDLE} needs "version": 1 and a non-empty list "proofs"')
+        for i, proof in enumerate(proofs):
+            if not isinstance(proof, dict):
+                raise ProofFormatError(f"proofs[{i}]: expected a JSON object, a crl-proof")
+        return [check(proof) for proof in proofs]
+    except (OSError, ValueError) as err:  # ProofFormatError is a ValueError
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+        prefix = "cannot read: " if isinstance(err, OSError) else ""
+        raise ProofFormatError(f"{path}: {prefix}{reason}") from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -19,13 +46,12 @@ def main(argv: list[str] | None = None) -> int:
         if hasattr(stream, "reconfigure"):
             stream.reconfigure(errors="backslashreplace")  # symbols may not fit the terminal's encoding
     if args in (["-h"], ["--help"]):
-        print(USAGE)
-        return 0
+        return _say(USAGE + "\n", 0)
     if len(args) != 1:
         print(f"error: expected one proof file\n{USAGE}", file=sys.stderr)
         return 2
     try:
-        result = check_file(args[0])
+        results = verdicts(args[0])
     except ProofFormatError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -34,8 +60,35 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as err:  # a checker bug, or resources exhausted: still a clean exit 2
         print(f"error: internal error in the checker: {type(err).__name__}: {err}", file=sys.stderr)
         return 2
-    print(result.message)
-    return 0 if result.valid else 1
+    if len(results) == 1:
+        text = results[0].message + "\n"
+    else:
+        text = "".join(f"proof {i} of {len(results)}: {r.message}\n" for i, r in enumerate(results, 1))
+    return _say(text, 0 if all(r.valid for r in results) else 1)
+
+
+def _say(text: str, code: int) -> int:
+    """Print `text` on stdout and return `code`, or exit 2 if it cannot be written: a verdict that
+    does not reach its reader must not pass for one (exit 1 would read as "invalid")."""
+    try:
+        sys.stdout.flush()
+        data = memoryview(text.encode(sys.stdout.encoding, "backslashreplace"))
+        while data:  # a short write (a file-size limit) is reported only by the count written
+            written = sys.stdout.buffer.write(data)
+            if not written:
+                raise OSError(errno.EIO, "the write made no progress")
+            data = data[written:]
+        sys.stdout.flush()
+    except OSError as err:
+        try:  # what is left in the buffer would fail again when Python flushes it at exit
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            os.close(devnull)
+        except (OSError, ValueError):
+            pass
+        print(f"error: cannot write <stdout>: {err.strerror or err}", file=sys.stderr)
+        return 2
+    return code
 
 
 if __name__ == "__main__":
