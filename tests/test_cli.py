@@ -188,3 +188,55 @@ def test_all_answers_go_to_one_bundle_that_both_checkers_read(tmp_path, capsys):
     assert "proof 3 of 4: invalid" in capsys.readouterr().out
     alone = subprocess.run([sys.executable, "-m", "crl.checker", str(bundle)], capture_output=True, text=True)
     assert alone.returncode == 1 and "proof 3 of 4: invalid" in alone.stdout
+
+
+# No option ignored ------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("args, message", [
+    (["compare", WORLDS / "paper.crl", "--episodes", "0"], "--episodes needs at least 1, got 0"),
+    (["compare", WORLDS / "paper.crl", "--seeds", "99999999999999999999999"], "--seeds needs 1 to 10000"),
+    (["compare", WORLDS / "paper.crl", "--seeds", "0"], "--seeds needs 1 to 10000, got 0"),
+    (["show", "ast", GRAPH, "--code"], "--code prints the generated Python of joins, not of ast"),
+    (["explain", WORLDS / "paper.crl", "--goal", "at(1, 1, 0)"], "--goal is for a program without a grid block"),
+    (["prove", "path(a, d)", GRAPH, "-o", ""], "an empty file name was given for an output"),
+    (["plan", WORLDS / "paper.crl", "--svg", ""], "an empty file name was given for an output"),
+    (["compare", WORLDS / "paper.crl", "--out", ""], "an empty file name was given for an output"),
+    (["plan", WORLDS / "paper.crl", "--via", ""], "--via needs at least one subgoal"),
+    (["plan", WORLDS / "paper.crl", "--via", ";;"], "--via needs at least one subgoal"),
+    (["prove", "path(a, X); path(b, Y)", GRAPH, "--all"], "--all proves every answer of one goal"),
+])
+def test_options_that_cannot_be_honoured_are_refused(args, message, capsys):
+    assert cli.main([str(a) for a in args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_explain_a_proof_file_refuses_a_goal(tmp_path, capsys):
+    proof = tmp_path / "proof.json"
+    assert cli.main(["prove", "path(a, d)", str(GRAPH), "-o", str(proof)]) == 0
+    assert cli.main(["explain", str(proof), "--goal", "path(a, b)"]) == 2
+    assert "is a proof file, which has its goal" in capsys.readouterr().err
+
+
+def test_count_follows_the_format(capsys):
+    assert cli.main(["run", str(GRAPH), "--count", "--format", "json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert cli.main(["run", str(GRAPH), "--format", "json"]) == 0
+    full = json.loads(capsys.readouterr().out)
+    assert data == {"queries": [{"query": q["query"], "answers": len(q["answers"])} for q in full["queries"]]}
+    assert cli.main(["run", str(GRAPH), "--format", "json", "--all"]) == 0
+    relations = json.loads(capsys.readouterr().out)["relations"]
+    assert cli.main(["run", str(GRAPH), "--count", "--format", "csv", "--all"]) == 0
+    rows = capsys.readouterr().out.splitlines()
+    counts = rows[rows.index("relation,facts") + 1:]
+    assert rows[0] == "query,answers" and counts == [f"{p},{len(facts)}" for p, facts in relations.items()]
+
+
+def test_compare_out_without_matplotlib_fails_before_any_training(tmp_path, monkeypatch, capsys):
+    from crl.planning import experiment
+
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib now raises ImportError
+    monkeypatch.setattr(experiment, "compare", lambda *a, **k: pytest.fail("trained before checking for figures"))
+    assert cli.main(["compare", str(WORLDS / "paper.crl"), "--out", str(tmp_path / "out")]) == 2
+    assert "pip install 'crl[plot]'" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
