@@ -446,6 +446,13 @@ def progress_bar(stream, label: str = ""):
     return ProgressBar(stream, label)
 
 
+def elapsed(stream, label: str = "", after: float = 3.0):
+    """A context that shows `label: N s` on `stream`, only a terminal, once a block has run `after` seconds."""
+    from crl.planning.experiment import Elapsed
+
+    return Elapsed(stream, label, after)
+
+
 def comparison_json(comparison) -> dict:
     """The comparison as `crl compare --format json` prints it."""
     from crl.planning.experiment import to_json

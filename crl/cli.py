@@ -91,11 +91,12 @@ def cmd_plan(args) -> int:
     output, svg = _output(args.output), _output(args.svg)
     _distinct(output, svg)
     program = _load(args.files)
-    if args.via is not None:
-        via = api.plan_via(program, args.via)
-        result, shown = via.plan, via
-    else:
-        result = shown = api.plan(program)
+    with api.elapsed(sys.stderr, "planning"):
+        if args.via is not None:
+            via = api.plan_via(program, args.via)
+            result, shown = via.plan, via
+        else:
+            result = shown = api.plan(program)
     if output and result.solvable:
         api.write(output, json.dumps(result.proof.to_json(), indent=1, ensure_ascii=False) + "\n")
     if svg:

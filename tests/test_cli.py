@@ -3,6 +3,7 @@ every output that cannot be written reported as such, and no option silently ign
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import re
@@ -10,6 +11,7 @@ import stat
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -240,3 +242,48 @@ def test_compare_out_without_matplotlib_fails_before_any_training(tmp_path, monk
     assert cli.main(["compare", str(WORLDS / "paper.crl"), "--out", str(tmp_path / "out")]) == 2
     assert "pip install 'crl[plot]'" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+# Large worlds ------------------------------------------------------------------------------------------------
+
+def _corridor(tmp_path, width: int) -> Path:
+    world = tmp_path / "wide.crl"
+    world.write_text("grid {\n" + "#" * width + "\n#S" + "." * (width - 4) + "G#\n" + "#" * width + "\n}\n")
+    return world
+
+
+def test_a_large_map_is_printed_only_on_request(tmp_path, capsys):
+    from crl import api
+
+    wide = _corridor(tmp_path, api.LARGE_MAP + 1)
+    assert cli.main(["plan", str(wide)]) == 0
+    out = capsys.readouterr().out
+    assert "#" * 10 not in out and f"(the {api.LARGE_MAP + 1}x3 map is not shown; --map prints it)" in out
+    assert f"total: {api.LARGE_MAP - 2} moves" in out
+    assert cli.main(["plan", str(wide), "--map"]) == 0
+    assert "#" * (api.LARGE_MAP + 1) in capsys.readouterr().out
+    small = _corridor(tmp_path, api.LARGE_MAP)
+    assert cli.main(["plan", str(small)]) == 0
+    assert "#" * api.LARGE_MAP in capsys.readouterr().out
+    assert cli.main(["plan", str(small), "--no-map"]) == 0
+    assert "#" * 10 not in capsys.readouterr().out
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_a_long_plan_shows_the_time_taken_on_a_terminal_only():
+    from crl import api
+
+    for stream, shown in ((_Terminal(), True), (io.StringIO(), False)):
+        with api.elapsed(stream, "planning", after=0.05):
+            time.sleep(0.3)
+        text = stream.getvalue()
+        assert ("\rplanning: 0 s" in text) is shown, text
+        assert text.endswith("\r") is shown  # the line is cleared at the end
+    quick = _Terminal()
+    with api.elapsed(quick, "planning", after=5):
+        pass
+    assert quick.getvalue() == ""

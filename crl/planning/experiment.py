@@ -3,7 +3,7 @@
 Owns: `compare` (run a planner once and Q-learning over several seeds on one world),
 `Comparison` (everything both did), `to_json` (its numbers) and `render_table` (the same
 numbers as the paper's table, side by side), `shortest_length` (the optimum, found by a
-breadth-first search in the simulator) and `ProgressBar`.
+breadth-first search in the simulator), `ProgressBar` and `Elapsed` (progress on a terminal).
 Does not own: the planner (the caller passes it in), the learner (`qlearning`), pictures
 (`figures`), or loading a world from a file.
 
@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import statistics
 import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -350,3 +351,46 @@ class ProgressBar:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class Elapsed(ProgressBar):
+    """`label: 12 s` on a terminal, redrawn every second from `after` seconds on, while a block runs
+    whose progress cannot be counted (the search for a plan); silent unless a terminal, and the line
+    is cleared when the block ends.
+
+    >>> import io
+    >>> with Elapsed(io.StringIO(), "planning") as shown:
+    ...     pass
+    >>> shown.stream.getvalue()
+    ''
+    """
+
+    def __init__(self, stream: TextIO | None = None, label: str = "", after: float = 3.0):
+        super().__init__(stream, label)
+        self.after = after
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def __enter__(self) -> Elapsed:
+        if self.enabled:
+            self._thread = threading.Thread(target=self._show, daemon=True)
+            self._thread.start()
+        return self
+
+    def _show(self) -> None:
+        start = time.monotonic()
+        wait = self.after
+        while not self._stop.wait(wait):
+            self._line = f"\r{self.label}: {time.monotonic() - start:.0f} s"
+            self.stream.write(self._line)
+            self.stream.flush()
+            wait = 1.0
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+            if line := getattr(self, "_line", ""):
+                self.stream.write("\r" + " " * len(line) + "\r")
+                self.stream.flush()
