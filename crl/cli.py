@@ -128,8 +128,18 @@ def cmd_explain(args) -> int:
     return 0 if found else 1
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with --help and --version written like every other output (a full disk is exit 2)."""
+
+    def _print_message(self, message: str, file=None) -> None:
+        if message and (file is None or file is sys.stdout):
+            api.write(None, message)
+        else:
+            super()._print_message(message, file)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="crl", description="A Datalog engine whose every answer comes with a "
+    parser = _Parser(prog="crl", description="A Datalog engine whose every answer comes with a "
                                      "proof, and a planner built on it.", epilog=_exit_table(),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"crl {api.__version__}")
@@ -220,11 +230,11 @@ def main(argv: list[str] | None = None) -> int:
     # Results may hold integers of any size; inputs are bounded where they are read.
     sys.set_int_max_str_digits(0)
     parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "handler", None):
-        parser.print_help()
-        return 2
     try:
+        args = parser.parse_args(argv)
+        if not getattr(args, "handler", None):
+            parser.print_help()
+            return 2
         return args.handler(args)
     except CrlError as exc:
         if exc.code in NO_CODES:

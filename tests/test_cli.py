@@ -63,7 +63,7 @@ def _full_disk_commands(tmp: Path) -> list[list]:
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full on this system")
 def test_stdout_to_a_full_disk_is_exit_2_in_every_command(tmp_path, capsys):
-    for args in _full_disk_commands(tmp_path):
+    for args in [*_full_disk_commands(tmp_path), ["--help"], ["--version"], ["run", "--help"]]:
         with open("/dev/full", "w") as full:
             done = crl(*args, stdout=full, stderr=subprocess.PIPE)
         assert (done.returncode, done.stderr) == (2, "error[usage_error]: cannot write <stdout>: No space left "
