@@ -1,7 +1,9 @@
-"""The public face of crl: parse, load, evaluate, prove, check.
+"""The public face of crl: parse, load, evaluate, prove, check, plan, and every command of the `crl` tool.
 
 Everything a library user or the CLI needs goes through these names (see docs/api.md);
 the stages behind them (syntax, program, engine, proof, checker, planning) may change shape.
+The commands (`show`, `answer`, `prove`, `plan_via`, `compare`, `explain`, `check_file`) take
+what a command line names and give back data or text; `write` (crl.output) writes any of it.
 
 >>> import crl
 >>> program = crl.parse("path(X, Y) :- edge(X, Y). path(X, Z) :- path(X, Y), edge(Y, Z).")
@@ -523,7 +525,7 @@ def explain(path: str | Path, *, goal: str | None = None) -> tuple[bool, str]:
         except ProofFormatError as err:
             raise ProofFormatError(f"{path}: {err}") from None
         if not result.valid:
-            raise CrlError(f"not explained, the proof does not check: {result.message}", code="invalid_proof")
+            raise CrlError(f"{path} is not explained: {result.message}", code="invalid_proof")
         return True, summarize_json(data)
     program = load(path)
     if program.world is not None:
@@ -539,4 +541,5 @@ def explain(path: str | Path, *, goal: str | None = None) -> tuple[bool, str]:
 
 __all__ = ["__version__", "CrlError", "Model", "ProofFormatError", "Program", "check", "evaluate", "load", "parse", "parse_query",
            "plan", "answer", "check_file", "compare", "explain", "plan_json", "plan_svg", "plan_text", "plan_via",
-           "prove", "read_proof", "show", "write", "writing"]
+           "prove", "read_proof", "show", "write", "writing", "comparison_json", "comparison_table", "elapsed",
+           "progress_bar", "LARGE_MAP", "MAX_SEEDS", "STAGES", "Answers", "Proved"]

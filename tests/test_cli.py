@@ -80,7 +80,7 @@ def test_the_standalone_checker_to_a_full_disk_is_exit_2(tmp_path):
     assert (done.returncode, done.stderr) == (2, "error: cannot write <stdout>: No space left on device\n")
 
 
-def test_files_that_cannot_be_written_are_exit_2(tmp_path, capsys):
+def test_files_that_cannot_be_written_are_exit_2(tmp_path):
     existing = tmp_path / "results"
     existing.write_text("kept\n")
     cases = [
@@ -93,9 +93,8 @@ def test_files_that_cannot_be_written_are_exit_2(tmp_path, capsys):
     if Path("/proc/self").is_dir():
         cases.append((["prove", "path(a, d)", GRAPH, "-o", "/proc/crl-test.json"], "cannot write /proc/crl-test.json: "))
     for args, message in cases:
-        assert cli.main([str(a) for a in args]) == 2, args
-        err = capsys.readouterr().err
-        assert message in err and "Traceback" not in err, (args, err)
+        done = crl(*args)
+        assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr, (args, done.stderr)
     assert existing.read_text() == "kept\n"
 
 
