@@ -7,9 +7,12 @@ import io
 import json
 import os
 import re
+import shutil
+import site
 import stat
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -23,10 +26,10 @@ GRAPH = ROOT / "examples" / "graph.crl"
 WORLDS = ROOT / "worlds"
 
 
-def crl(*args, **kwargs) -> subprocess.CompletedProcess:
+def crl(*args, python: str = sys.executable, **kwargs) -> subprocess.CompletedProcess:
     """The command in its own process, as a user runs it; stdout and stderr captured unless given."""
     streams = {"stdout": subprocess.PIPE, "stderr": subprocess.PIPE}
-    return subprocess.run([sys.executable, "-m", "crl.cli", *map(str, args)], text=True, **(streams | kwargs))
+    return subprocess.run([python, "-m", "crl.cli", *map(str, args)], text=True, **(streams | kwargs))
 
 
 def test_the_readme_and_help_give_the_exit_codes_of_the_code():
@@ -111,26 +114,31 @@ def test_a_file_size_limit_is_exit_2_and_leaves_the_old_file(tmp_path):
 
 
 def _as_another_user() -> dict:
-    """subprocess arguments that run as a user other than root, or a skip."""
+    """`crl()` arguments that run it as a user other than root (root may write anywhere), or a skip."""
     if os.geteuid() != 0:
         return {}
-    try:
-        probe = subprocess.run([sys.executable, "-c", "import crl"], user="nobody", capture_output=True)
-    except (OSError, KeyError) as err:
-        pytest.skip(f"as root, and python cannot run as nobody here: {err}")
-    if probe.returncode:
-        pytest.skip("as root, and crl cannot be imported as nobody here")
-    return {"user": "nobody"}
+    # This interpreter may live where nobody cannot read (a venv over /root/.pyenv): try the system's too.
+    version = f"python{sys.version_info.major}.{sys.version_info.minor}"
+    env = os.environ | {"PYTHONPATH": os.pathsep.join([str(ROOT), *site.getsitepackages()])}
+    for python in dict.fromkeys(filter(None, [sys.executable, shutil.which(version, path="/usr/bin:/usr/local/bin")])):
+        try:
+            probe = subprocess.run([python, "-c", "import crl.cli"], user="nobody", env=env, capture_output=True)
+        except (OSError, KeyError):  # cannot execute it, or there is no user nobody
+            continue
+        if probe.returncode == 0:
+            return {"user": "nobody", "env": env, "python": python}
+    pytest.skip("running as root, and no python here can run crl as the user nobody")
 
 
-def test_a_read_only_directory_is_exit_2(tmp_path):
+def test_a_read_only_directory_is_exit_2():
     kwargs = _as_another_user()
-    folder = tmp_path / "ro"
-    folder.mkdir()
-    folder.chmod(0o555)
-    tmp_path.chmod(0o755)
-    done = crl("prove", "path(a, d)", GRAPH, "-o", folder / "p.json", **kwargs)
-    assert done.returncode == 2 and f"cannot write {folder / 'p.json'}: Permission denied" in done.stderr
+    with tempfile.TemporaryDirectory() as scratch:  # not tmp_path: pytest keeps its folders private to their user
+        folder = Path(scratch) / "ro"
+        folder.mkdir()
+        folder.chmod(0o555)
+        Path(scratch).chmod(0o755)
+        done = crl("prove", "path(a, d)", GRAPH, "-o", folder / "p.json", **kwargs)
+    assert done.returncode == 2 and f"cannot write {folder / 'p.json'}: Permission denied" in done.stderr, done.stderr
 
 
 def test_o_writes_through_a_symbolic_link_and_into_a_fifo(tmp_path, capsys):
