@@ -102,7 +102,6 @@ def plan(program: Program):
     return _plan(program)
 
 
-
 # The commands of the `crl` tool, as functions: each takes what its command line names and gives back text or
 # data; crl/cli.py only parses arguments, calls these, writes the result with `write` and picks the exit code.
 
@@ -399,6 +398,9 @@ def plan_svg(result) -> str:
     return render_svg(result.world, result.path or None, pickups, openings)
 
 
+MAX_SEEDS = 10_000    # --seeds: each seed trains a whole Q-learning run
+
+
 def compare(program: Program, *, episodes: int | None = None, seeds: int = 5, label: str = "", progress=None,
             out: str | Path | None = None):
     """The paper's experiment (docs/experiment.md): the planner once, Q-learning for `episodes`
@@ -437,8 +439,6 @@ def compare(program: Program, *, episodes: int | None = None, seeds: int = 5, la
     write(out / "comparison.json", json.dumps(comparison_json(comparison), indent=1) + "\n")
     return comparison, [out / "comparison.json", *write_figures(comparison, world, out)]
 
-
-MAX_SEEDS = 10_000
 
 
 def progress_bar(stream, label: str = ""):
