@@ -463,7 +463,7 @@ def main(argv: list[str] | None = None) -> int:
         return args.handler(args)
     except CrlError as exc:
         print(str(exc), file=sys.stderr)
-        return 2
+        return exc.exit_code
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

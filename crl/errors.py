@@ -6,7 +6,8 @@ Does not own: deciding what is an error; each stage raises its own.
 
 Invariant: an error's `str()` is the whole message a user sees:
 ``file:line:col: error[code]: what is wrong``, the offending line with a caret, and a hint
-saying what to do. The CLI prints exactly that and exits 2; no traceback reaches a user.
+saying what to do. The CLI prints exactly that and exits with the error's `exit_code` (2 for
+bad input, 3 for `InternalError`); no traceback reaches a user.
 """
 
 from __future__ import annotations
@@ -25,8 +26,10 @@ class Source:
         return f"Source({self.name!r})"
 
     def line(self, number: int) -> str:
-        lines = self.text.splitlines()
-        return lines[number - 1] if 0 < number <= len(lines) else ""
+        """Line `number` as the parser counts lines: ended by "\\n" only, so that a \\r, \\x85 or
+        \\u2028 inside a string (which `str.splitlines` would break at) does not shift the rest."""
+        lines = self.text.split("\n")
+        return lines[number - 1].removesuffix("\r") if 0 < number <= len(lines) else ""
 
 
 @dataclass(frozen=True)
@@ -77,6 +80,7 @@ class CrlError(Exception):
     """Base of every error crl reports to a user. `code` is stable; `span` may be None."""
 
     code = "error"
+    exit_code = 2
 
     def __init__(self, message: str, span: Span | None = None, *, hint: str = "", code: str | None = None,
                  notes: tuple[tuple[str, Span], ...] = ()):
@@ -129,3 +133,10 @@ class UsageError(CrlError):
     """A request that cannot be served as asked (bad option, bad query text, missing file)."""
 
     code = "usage_error"
+
+
+class InternalError(CrlError):
+    """A fault in crl itself, reported at the input that met it (e.g. generated code that does not compile)."""
+
+    code = "internal_error"
+    exit_code = 3

@@ -6,9 +6,15 @@ relation's `new`, with provenance when proofs are on; and compiling it once.
 
 Why generated code: a rule interpreted term by term spends most of its time dispatching;
 the generated loop is the hand-written semi-naive loop a Python programmer would write for
-that one rule, so generality costs little. The source is built only from the checked clause
-(variables are renamed `v_<name>`, constants are passed in as locals, never spliced in as
-text), and it is shown by `crl show joins --code`.
+that one rule, so generality costs little. It is shown by `crl show joins --code`.
+
+Invariant: no byte of user text reaches generated source. A program is untrusted input (a
+file someone sent), and Python ends a line at a bare CR, so even a comment is code. Symbols
+are passed in through a table the function closes over (`c0`, ...); integers are written as
+`repr` of an int; a variable or predicate name is written only after it matched `_IDENT`
+(strict ASCII), else a numbered stand-in; comments say the rule's number, line and column
+and its shape drawn from the same table (`r3 at 4:1: p(X) <- q(X, c0)`), never its text,
+its constants or its file name.
 
 Invariant: a generated function never writes `facts` or an index; it only reads them and
 writes `new`, testing `t not in facts` first (and, with proofs, `t not in new`, so that the
@@ -19,11 +25,12 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import re
 from dataclasses import dataclass
 
 from crl.engine.joins import Step, plan_rule
 from crl.engine.relation import Relation
-from crl.errors import EvaluationError, ProgramError
+from crl.errors import EvaluationError, InternalError, ProgramError
 from crl.program import arith
 from crl.program.clauses import Clause, was_anonymous
 from crl.syntax import nodes as n
@@ -31,6 +38,9 @@ from crl.syntax import nodes as n
 _PY_CMP = {"=": "==", "!=": "!=", "<": "<", "<=": "<=", ">": ">", ">=": ">="}
 _INLINE = {"+": "+", "-": "-", "*": "*", "band": "&", "bor": "|", "bxor": "^"}
 _HELPERS = {"/": "_div", "mod": "_mod", "bshl": "_shl", "bshr": "_shr", "*": "_mul", "+": "_add"}
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z", re.ASCII)
+# SyntaxErrors that are Python's own limits on nesting, not a fault in the generated code.
+_PYTHON_LIMITS = ("too many nested parentheses", "too many statically nested blocks")
 
 
 def _mul(a, b):
@@ -77,14 +87,28 @@ class _Writer:
         self.int_vars: set[str] = set()
         self.delta_source: str | None = None  # what a "delta" scan loops over, when not the relation's delta
         self.calls: list[tuple[int, str]] = []  # nested functions to call, with the indent of the call
+        self.var_names: dict[str, str] = {}
+
+    def var(self, name: str) -> str:
+        """The Python name of a rule variable: `v_X` for a strict identifier, else a numbered one."""
+        if name not in self.var_names:
+            self.var_names[name] = f"v_{name}" if _IDENT.match(name) else f"v{len(self.var_names)}"
+        return self.var_names[name]
+
+    def shown_var(self, name: str) -> str:
+        return name if _IDENT.match(name) else self.var(name)
+
+    def literal_note(self, lit: n.Literal, index: int) -> str:
+        """A comment naming a body literal by its index and shape."""
+        return f"  # #{int(index)} {_shape_literal(lit, self)}"
 
     def close_calls(self) -> None:
         for indent, call in reversed(self.calls):
             self.indent = indent
             self.emit(call)
 
-    def emit(self, line: str) -> None:
-        self.lines.append("    " * self.indent + line)
+    def emit(self, line: str, note: str = "") -> None:
+        self.lines.append("    " * self.indent + line + note)
 
     def fail(self) -> str:
         return "continue" if self.depth else "return"
@@ -130,7 +154,7 @@ class _Writer:
         if isinstance(term, n.Const):
             return self.const(term.value), type(term.value) is int
         if isinstance(term, n.Var):
-            return f"v_{term.name}", term.name in self.int_vars
+            return self.var(term.name), term.name in self.int_vars
         if isinstance(term, n.Negate):
             inner, _ = self.expr(term.operand)
             return f"(-{inner})", True
@@ -150,12 +174,13 @@ class _Writer:
 
     def step(self, step: Step, bound: set[str], fact_var: dict[int, str]) -> None:
         lit = step.literal
+        note = self.literal_note(lit, step.body_index)
         if step.kind in ("scan", "member"):
             rel = self.relations[lit.pred]
-            f = f"f{step.body_index}"
+            f = f"f{int(step.body_index)}"
             fact_var[step.body_index] = f
             if step.kind == "member":
-                self.emit(f"{f} = {self.tuple_of(lit.args)}")
+                self.emit(f"{f} = {self.tuple_of(lit.args)}", note)
                 self.emit(f"if {f} not in {self.facts_of(rel)}: {self.fail()}")
                 return
             if step.source == "delta":
@@ -164,14 +189,14 @@ class _Writer:
                 source = f"{self.index_of(rel, step.bound)}.get({self.key(lit, step.bound)}, ())"
             else:
                 source = self.facts_of(rel)
-            self.emit(f"for {f} in {source}:")
+            self.emit(f"for {f} in {source}:", note)
             self.indent += 1
             self.depth += 1
             fresh = [a for a in lit.args]
             simple = all(isinstance(a, n.Var) and a.name not in bound for a in fresh) and \
                 len({a.name for a in fresh}) == len(fresh) and fresh
             if simple:
-                self.emit(f"{', '.join(f'v_{a.name}' for a in fresh)}, = {f}")
+                self.emit(f"{', '.join(self.var(a.name) for a in fresh)}, = {f}")
                 bound.update(a.name for a in fresh)
                 return
             for p, arg in enumerate(lit.args):
@@ -180,27 +205,27 @@ class _Writer:
                 if isinstance(arg, n.Const) or arg.name in bound:
                     self.emit(f"if {f}[{p}] != {self.expr(arg)[0]}: continue")
                 else:
-                    self.emit(f"v_{arg.name} = {f}[{p}]")
+                    self.emit(f"{self.var(arg.name)} = {f}[{p}]")
                     bound.add(arg.name)
             return
         if step.kind == "absent":
             atom = lit.atom
             rel = self.relations[atom.pred]
             if not rel.facts and atom.pred not in self.changing:
-                self.emit(f"# {lit}: always true, {atom.pred} is complete and empty")
+                self.emit("pass", note + ": always true, its relation is complete and empty")
                 return
             if len(step.bound) == atom.arity:
-                self.emit(f"if {self.tuple_of(atom.args)} in {self.facts_of(rel)}: {self.fail()}")
+                self.emit(f"if {self.tuple_of(atom.args)} in {self.facts_of(rel)}: {self.fail()}", note)
             elif step.bound:
-                self.emit(f"if {self.key(atom, step.bound)} in {self.index_of(rel, step.bound)}: {self.fail()}")
+                self.emit(f"if {self.key(atom, step.bound)} in {self.index_of(rel, step.bound)}: {self.fail()}", note)
             else:
-                self.emit(f"if {self.facts_of(rel)}: {self.fail()}")
+                self.emit(f"if {self.facts_of(rel)}: {self.fail()}", note)
             return
         if step.kind == "bind":
             target_is_left = isinstance(lit.left, n.Var) and lit.left.name == step.target
             source = lit.right if target_is_left else lit.left
             code, is_int = self.expr(source)
-            self.emit(f"v_{step.target} = {code}")
+            self.emit(f"{self.var(step.target)} = {code}", note)
             bound.add(step.target)
             if is_int:
                 self.int_vars.add(step.target)
@@ -209,16 +234,18 @@ class _Writer:
             # The equation can only hold for an integer: a symbol on the known side means no match.
             known, known_int = self.expr(step.known)
             if not known_int:
-                self.emit(f"if type({known}) is not int: {self.fail()}")
-            self.emit(f"v_{step.target} = {self.expr(step.solved)[0]}")
+                self.emit(f"if type({known}) is not int: {self.fail()}", note)
+                note = ""
+            self.emit(f"{self.var(step.target)} = {self.expr(step.solved)[0]}", note)
             bound.add(step.target)
             self.int_vars.add(step.target)
             return
         left, left_int = self.expr(lit.left)
         right, right_int = self.expr(lit.right)
         if lit.op not in ("=", "!=") and not (left_int or right_int):
-            self.emit(f"_ints({left}, {right})")
-        self.emit(f"if not ({left} {_PY_CMP[lit.op]} {right}): {self.fail()}")
+            self.emit(f"_ints({left}, {right})", note)
+            note = ""
+        self.emit(f"if not ({left} {_PY_CMP[lit.op]} {right}): {self.fail()}", note)
 
     def tuple_of(self, args) -> str:
         parts = [self.expr(a)[0] for a in args]
@@ -246,8 +273,8 @@ def compile_variant(clause: Clause, delta_index: int | None, relations: dict[str
             and not relations[step.literal.pred].facts
             and (step.literal.pred not in changing or delta_index is None)]
     if dead:
-        source = f"# {' '.join((clause.text or str(clause)).split())}  [{clause.where}]: never fires, " \
-                 f"{dead[0].pred} is complete and empty\n"
+        index = clause.body.index(dead[0])
+        source = f"# {_shape(clause, w)}: never fires, body atom #{index} is over a complete, empty relation\n"
         return Compiled(clause, delta_index, steps, source, _never)
     fact_var: dict[int, str] = {}
     _emit_steps(w, steps, set(), fact_var)
@@ -260,7 +287,7 @@ def compile_variant(clause: Clause, delta_index: int | None, relations: dict[str
     else:
         w.emit(f"if t not in {target_facts}: {target_new}[t] = None")
     w.close_calls()
-    variant = "all facts" if delta_index is None else f"delta of body atom {delta_index + 1}"
+    variant = "all facts" if delta_index is None else f"delta of body atom {int(delta_index) + 1}"
     source, run = _finish(w, variant, "run()")
     return Compiled(clause, delta_index, steps, source, run)
 
@@ -304,7 +331,7 @@ def compile_probe(clause: Clause, along, relations: dict[str, Relation]) -> Comp
         w.depth += 1
         for p, arg in enumerate(clause.head.args):
             if isinstance(arg, n.Var) and arg.name not in bound:
-                w.emit(f"v_{arg.name} = h[{p}]")
+                w.emit(f"{w.var(arg.name)} = h[{p}]")
                 bound.add(arg.name)
     fact_var: dict[int, str] = {}
     _emit_steps(w, steps, bound, fact_var)
@@ -313,8 +340,8 @@ def compile_probe(clause: Clause, along, relations: dict[str, Relation]) -> Comp
         w.emit(f"if t != h: {w.fail()}")
     w.emit(f"out.append((t, {_provenance(clause, fact_var)}))")
     w.close_calls()
-    variant = {"head": "derivations of given head tuples", None: "all matches"}.get(
-        along, f"given tuples of body literal {along + 1 if isinstance(along, int) else along}")
+    variant = "derivations of given head tuples" if along == "head" else "all matches" if along is None \
+        else f"given tuples of body literal {int(along) + 1}"
     source, run = _finish(w, variant, "run(given, out)")
     return Compiled(clause, along, steps, source, run)
 
@@ -324,7 +351,7 @@ def _emit_steps(w: _Writer, steps: list[Step], bound: set[str], fact_var: dict[i
         if step.kind == "scan" and w.depth >= _MAX_LOOPS:
             # Python allows 20 nested blocks: the rest of a long body goes into a nested function,
             # called with what is bound so far; its own loops nest from zero again.
-            params = ", ".join([f"v_{v}" for v in sorted(bound)] + sorted(fact_var.values()))
+            params = ", ".join([w.var(v) for v in sorted(bound)] + sorted(fact_var.values()))
             name = f"_part{len(w.calls)}"
             w.emit(f"def {name}({params}):")
             w.calls.append((w.indent, f"{name}({params})"))
@@ -335,14 +362,13 @@ def _emit_steps(w: _Writer, steps: list[Step], bound: set[str], fact_var: dict[i
 
 def _provenance(clause: Clause, fact_var: dict[int, str]) -> str:
     premises = [fact_var[i] for i, lit in enumerate(clause.body) if isinstance(lit, n.Atom)]
-    return f"({clause.id}, {', '.join(premises)},)" if premises else f"({clause.id},)"
+    return f"({int(clause.id)}, {', '.join(premises)},)" if premises else f"({int(clause.id)},)"
 
 
 def _finish(w: _Writer, variant: str, signature: str):
     """The generated function's source and the function, compiled."""
     clause = w.clause
-    written = " ".join((clause.text or str(clause)).split())
-    header = [f"# {written}  [{clause.where}]  ({variant})", f"def {signature}:"]
+    header = [f"# {_shape(clause, w)}  ({variant})", f"def {signature}:"]
     # `new` is rebound by Relation.advance, so it is read at each call, like every other container.
     body = ["    " + line for line in w.prelude] + ["    try:"] + w.lines + [
         "    except TypeError as exc:",
@@ -355,13 +381,60 @@ def _finish(w: _Writer, variant: str, signature: str):
     env["arith"] = arith
     env["_fault"] = lambda fault: _evaluation_error(clause, fault)
     try:
-        code = _code(source, f"<crl rule {clause.id}: {clause.where}>")
-    except (SyntaxError, RecursionError, MemoryError) as exc:  # Python's limits on nesting
+        exec(_code(source, f"<crl rule r{int(clause.id)}>"), env)
+    except (SyntaxError, RecursionError, MemoryError) as exc:
+        if isinstance(exc, SyntaxError) and exc.msg not in _PYTHON_LIMITS:
+            raise _internal(clause, exc) from exc
         raise ProgramError(f"the rule is nested too deeply for crl to compile ({exc.msg if isinstance(exc, SyntaxError) else exc})",
                            clause.span, code="too_complex",
                            hint="split long expressions into several equations, e.g. Y = X * X, Z = Y * Y") from None
-    exec(code, env)
+    except Exception as exc:
+        raise _internal(clause, exc) from exc
     return source, env["run"]
+
+
+def _internal(clause: Clause, exc: Exception) -> InternalError:
+    return InternalError(f"crl could not compile the code it generated for this rule ({type(exc).__name__}: {exc}); "
+                         "this is a bug in crl, please report it", clause.span,
+                         hint="please report it with the rule; rewriting the rule may avoid the fault meanwhile")
+
+
+def _shape(clause: Clause, w: _Writer) -> str:
+    """The rule as a comment may show it: number, line:col, and its structure with safe names only."""
+    where = f" at {int(clause.span.line)}:{int(clause.span.col)}" if clause.span is not None else ""
+    head = _shape_atom(clause.head, w, "head")
+    if not clause.body:
+        return f"r{int(clause.id)}{where}: {head}"
+    body = ", ".join(_shape_literal(lit, w) for lit in clause.body)
+    return f"r{int(clause.id)}{where}: {head} <- {body}"
+
+
+def _shape_literal(lit: n.Literal, w: _Writer) -> str:
+    if isinstance(lit, n.Atom):
+        return _shape_atom(lit, w, "atom")
+    if isinstance(lit, n.Negation):
+        return "not " + _shape_atom(lit.atom, w, "atom")
+    op = lit.op if lit.op in _PY_CMP else "?"
+    return f"{_shape_term(lit.left, w)} {op} {_shape_term(lit.right, w)}"
+
+
+def _shape_atom(atom: n.Atom, w: _Writer, stand_in: str) -> str:
+    pred = atom.pred if _IDENT.match(atom.pred) else stand_in
+    if not atom.args:
+        return pred
+    return f"{pred}({', '.join(_shape_term(a, w) for a in atom.args)})"
+
+
+def _shape_term(term: n.Term, w: _Writer) -> str:
+    """A term in a comment: variables by name, integers by value, symbols by their table name."""
+    if isinstance(term, n.Const):
+        return w.const(term.value)
+    if isinstance(term, n.Var):
+        return w.shown_var(term.name)
+    if isinstance(term, n.Negate):
+        return f"-({_shape_term(term.operand, w)})"
+    op = term.op if term.op in n.PRECEDENCE else "?"
+    return f"({_shape_term(term.left, w)} {op} {_shape_term(term.right, w)})"
 
 
 _MAX_LOOPS = 12  # loops nested in one generated function before the rest moves into a nested one
