@@ -10,6 +10,7 @@ rule without a method fails loudly instead of leaking a lark Tree.
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import heapq
 import os
@@ -217,8 +218,28 @@ class _ToNodes(Transformer):
 
 
 # A line holding exactly one ground fact of integers and bare symbols, e.g. `edge(12, b).`
-_FACT_LINE = re.compile(r"[ \t]*([a-z][A-Za-z0-9_]*)\(([-a-zA-Z0-9_, \t]*)\)[ \t]*\.[ \t]*(?:%[^\n]*)?\Z")
+_FACT_LINE = re.compile(r"[ \t]*([a-z][A-Za-z0-9_]*)\(([-a-zA-Z0-9_, \t]*)\)[ \t]*\.[ \t\r\f]*(?:%[^\n]*)?\Z")
 _FACT_ARG = re.compile(r"[ \t]*(?:(-?[0-9]+)|([a-z][A-Za-z0-9_]*))[ \t]*\Z")
+
+
+@cache
+def _opaque() -> re.Pattern:
+    """The grammar's own strings, comments and grid blocks, as one pattern: where a line is not code.
+
+    Scanning for the leftmost of them reads them as the lexer does: a `%` inside a string, a
+    `"` inside a comment and either inside a map belong to what started first. A grid block
+    starts a token only where no name or variable runs into it.
+    """
+    terms = {t.name: t.pattern.to_regexp() for t in _parser().terminals}
+    parts = [terms["STRING"], terms["COMMENT"], terms["BLOCK_COMMENT"], "(?<![A-Za-z0-9_])" + terms["GRID"]]
+    # The lookahead lets the scan skip to a candidate first character (twice as fast on plain lines).
+    return re.compile("(?=[\"%/g])(?:" + "|".join(f"(?:{part})" for part in parts) + ")")
+
+
+def _mask(match: re.Match) -> str:
+    # Comments are blanks to the parser; a string or a map is a token that is not '.'. Newlines stay.
+    fill = " " if match.group()[0] in "%/" else "\x00"
+    return re.sub("[^\n]", fill, match.group())
 
 
 def _split_facts(text: str, src: Source) -> tuple[str, list[n.Rule]]:
@@ -226,17 +247,35 @@ def _split_facts(text: str, src: Source) -> tuple[str, list[n.Rule]]:
 
     Why: input facts dominate large programs, and lark spends ~0.1 ms on each; these lines
     mean the same either way. Only lines that start a statement qualify, so a fact-shaped
-    continuation of a multi-line rule is left to lark; block comments or quotes turn it off.
+    continuation of a multi-line rule is left to lark. Whether a line starts one is read from
+    the text with strings, comments and grid blocks masked as the lexer reads them, so a
+    fact-shaped row of a map, or a line inside a block comment, stays where it is.
     """
-    if "/*" in text or "(" not in text:
+    if "(" not in text:
         return text, []
+    # The nodes built here hold no cycles, and the cycle collector would walk the growing list
+    # of them again and again (a third of the time on 100,000 facts): it waits until the end.
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _lift_facts(text, src)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _lift_facts(text: str, src: Source) -> tuple[str, list[n.Rule]]:
     lines = text.split("\n")
+    masked = _opaque().sub(_mask, text) if '"' in text or "%" in text or "/" in text or "grid" in text else text
+    code_lines = lines if masked == text else masked.split("\n")
     facts: list[n.Rule] = []
     at_statement_start = True
     intern = sys.intern
+    consts: dict[int | str, n.Const] = {}  # constants without a span are shared, as facts repeat them
     for number, line in enumerate(lines, start=1):
+        code = code_lines[number - 1]
         match = _FACT_LINE.match(line) if at_statement_start else None
-        if match is not None:
+        if match is not None and (code is line or _FACT_LINE.match(code)):
             pred = match.group(1)
             args = []
             for part in match.group(2).split(",") if match.group(2).strip() else ():
@@ -248,19 +287,21 @@ def _split_facts(text: str, src: Source) -> tuple[str, list[n.Rule]]:
                 if value is not None and len(value) > MAX_DIGITS:
                     args = None  # lark reports it, with its position
                     break
-                args.append(n.Const(int(value) if value is not None else intern(arg.group(2))))
+                value = int(value) if value is not None else arg.group(2)
+                const = consts.get(value)
+                if const is None:
+                    const = consts[value] = n.Const(intern(value) if type(value) is str else value)
+                args.append(const)
             if args is not None and pred not in n.RESERVED:
                 start = len(line) - len(line.lstrip(" \t")) + 1
-                end = line.index(".", match.end(2)) + 2
+                close = match.end(2) + 1
+                end = line.index(".", close) + 2
                 span = Span(src, number, start, number, end)
-                head = n.Atom(intern(pred), tuple(args), span)
+                head = n.Atom(intern(pred), tuple(args), Span(src, number, start, number, close + 1))
                 facts.append(n.Rule(head, (), span, line[start - 1:end - 1]))
                 lines[number - 1] = ""
                 continue
-        if '"' in line:
-            at_statement_start = False
-            continue
-        code = line.split("%", 1)[0].split("//", 1)[0].strip()
+        code = code.strip()
         if code:
             at_statement_start = code.endswith(".")
     return "\n".join(lines), facts
@@ -291,8 +332,9 @@ def parse_text(text: str, source: str | Source = "inline") -> n.Module:
 
 
 def _parse_error(exc: lark.exceptions.UnexpectedInput, src: Source, text: str) -> ParseError:
-    # Offsets are into `text`, which has the same lines as the source (plain facts blanked).
-    src = Source(src.name, text) if text != src.text else src
+    # Offsets are into `text`, which has the same lines as the source (plain facts blanked, and
+    # never the line of the error): positions are read from it, the excerpt and hint from the source.
+    original, src = src, Source(src.name, text) if text != src.text else src
     pos = getattr(exc, "pos_in_stream", None)
     if isinstance(exc, lark.exceptions.UnexpectedToken) and exc.token.type == "$END":
         pos = len(src.text)
@@ -314,6 +356,7 @@ def _parse_error(exc: lark.exceptions.UnexpectedInput, src: Source, text: str) -
         pos = len(src.text.rstrip("\n")) - 1 if src.text.rstrip("\n") else 0
         end = pos + 1
     span = span_of(src, pos, min(end, len(src.text)) if src.text else pos)
+    span, src = Span(original, span.line, span.col, span.end_line, span.end_col), original
     message = f"unexpected {found}"
     if expected:
         message += f"; expected {_expected(expected)}"
