@@ -32,7 +32,8 @@ def read_source(path: Path, span: Span | None = None) -> Source:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise error(f"{path} is not UTF-8 text (byte {exc.start})", span) from None
-    return Source(str(path), text)
+    # Some editors start UTF-8 files with a byte-order mark; it is not text, and columns do not count it.
+    return Source(str(path), text.removeprefix("\ufeff"))
 
 
 def load_items(path: str | Path, text: str | None = None) -> list[n.Item]:
