@@ -238,8 +238,9 @@ def _opaque() -> re.Pattern:
 
 def _mask(match: re.Match) -> str:
     # Comments are blanks to the parser; a string or a map is a token that is not '.'. Newlines stay.
-    fill = " " if match.group()[0] in "%/" else "\x00"
-    return re.sub("[^\n]", fill, match.group())
+    token = match.group()
+    fill = " " if token[0] in "%/" else "\x00"
+    return fill * len(token) if "\n" not in token else re.sub("[^\n]", fill, token)
 
 
 def _split_facts(text: str, src: Source) -> tuple[str, list[n.Rule]]:
@@ -275,7 +276,7 @@ def _lift_facts(text: str, src: Source) -> tuple[str, list[n.Rule]]:
     for number, line in enumerate(lines, start=1):
         code = code_lines[number - 1]
         match = _FACT_LINE.match(line) if at_statement_start else None
-        if match is not None and (code is line or _FACT_LINE.match(code)):
+        if match is not None and (code == line or _FACT_LINE.match(code)):
             pred = match.group(1)
             args = []
             for part in match.group(2).split(",") if match.group(2).strip() else ():
