@@ -4,17 +4,21 @@ Property tests feed symbols, predicate and variable names, `source=` names, file
 names and `#include` paths made of every ASCII control character, the Unicode line breaks
 Python's tokenizer or `str.splitlines` honour, quotes, backslashes and `#`, with payloads that
 print or write a file if they ever run. Each checks the model against the naive reference
-(tests/reference.py), that nothing was printed (at the file-descriptor level) and that the
-working directory stays empty. The two injections found in review are replayed through
+(tests/reference.py), that nothing was printed (at the file-descriptor level), that the
+working directory stays empty, and that every generated source is printable ASCII holding no
+payload's text. The two injections found in review are replayed through
 `crl run` in a subprocess (tests/hostile/ holds the first as a file).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import string
 import subprocess
 import sys
 from pathlib import Path
+from unittest import mock
 
 import pytest
 from hypothesis import HealthCheck, given, note, settings
@@ -89,6 +93,30 @@ def assert_model(model, program: ref.Program) -> None:
         assert set(got.get(pred, ())) == expected.get(pred, set()), pred
 
 
+@contextlib.contextmanager
+def generated_code():
+    """Every source the engine compiles inside the block, for `assert_clean`."""
+    from crl.engine import compile as compile_module
+
+    sources: list[str] = []
+    original = compile_module._code
+
+    def recording(source, filename):
+        sources.append(source)
+        return original(source, filename)
+
+    with mock.patch.object(compile_module, "_code", recording):
+        yield sources
+
+
+def assert_clean(sources: list[str]) -> None:
+    """Generated code is printable ASCII lines, and no payload's text is in it."""
+    assert sources
+    for source in sources:
+        assert set(source) <= set(string.printable) - set("\r\x0b\x0c"), source
+        assert "INJECTED" not in source and "pwned" not in source, source
+
+
 def assert_quiet(capfd, cwd: Path) -> None:
     out, err = capfd.readouterr()
     assert (out, err) == ("", "")
@@ -122,8 +150,10 @@ def test_hostile_symbols_and_source_names_run_no_code(capfd, monkeypatch, tmp_pa
     note(f"source={source!r}")
     cwd = tmp_path_factory.mktemp("cwd")
     monkeypatch.chdir(cwd)
-    evaluate_every_way(crl.parse(text, source=source), reference)
+    with generated_code() as sources:
+        evaluate_every_way(crl.parse(text, source=source), reference)
     assert_quiet(capfd, cwd)
+    assert_clean(sources)
 
 
 def path_part(symbol: str) -> str:
@@ -148,8 +178,10 @@ def test_hostile_file_directory_and_include_names_run_no_code(capfd, monkeypatch
     main.write_text(f"#include {quoted(included)}\n{rules}:-{text.split(':-', 1)[1]}", encoding="utf-8")
     cwd = tmp_path_factory.mktemp("cwd")
     monkeypatch.chdir(cwd)
-    evaluate_every_way(crl.load(main), reference)
+    with generated_code() as sources:
+        evaluate_every_way(crl.load(main), reference)
     assert_quiet(capfd, cwd)
+    assert_clean(sources)
 
 
 def run_crl(*args: str, cwd: Path) -> subprocess.CompletedProcess:

@@ -415,7 +415,7 @@ def _shape_literal(lit: n.Literal, w: _Writer) -> str:
     if isinstance(lit, n.Negation):
         return "not " + _shape_atom(lit.atom, w, "atom")
     op = lit.op if lit.op in _PY_CMP else "?"
-    return f"{_shape_term(lit.left, w)} {op} {_shape_term(lit.right, w)}"
+    return f"{_shape_term(lit.left, w, top=True)} {op} {_shape_term(lit.right, w, top=True)}"
 
 
 def _shape_atom(atom: n.Atom, w: _Writer, stand_in: str) -> str:
@@ -425,7 +425,7 @@ def _shape_atom(atom: n.Atom, w: _Writer, stand_in: str) -> str:
     return f"{pred}({', '.join(_shape_term(a, w) for a in atom.args)})"
 
 
-def _shape_term(term: n.Term, w: _Writer) -> str:
+def _shape_term(term: n.Term, w: _Writer, top: bool = False) -> str:
     """A term in a comment: variables by name, integers by value, symbols by their table name."""
     if isinstance(term, n.Const):
         return w.const(term.value)
@@ -434,7 +434,8 @@ def _shape_term(term: n.Term, w: _Writer) -> str:
     if isinstance(term, n.Negate):
         return f"-({_shape_term(term.operand, w)})"
     op = term.op if term.op in n.PRECEDENCE else "?"
-    return f"({_shape_term(term.left, w)} {op} {_shape_term(term.right, w)})"
+    shown = f"{_shape_term(term.left, w)} {op} {_shape_term(term.right, w)}"
+    return shown if top else f"({shown})"
 
 
 _MAX_LOOPS = 12  # loops nested in one generated function before the rest moves into a nested one
