@@ -242,7 +242,7 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
             return 1
         print(str(exc), file=sys.stderr)
-        return 2
+        return exc.exit_code
     except api.ProofFormatError as exc:  # the checker's own error: not a crl-proof (or bundle) at all
         print(f"error: {exc}", file=sys.stderr)
         return 2
