@@ -23,8 +23,9 @@ ALLOWED = {
     "proof": {"errors", "syntax", "program", "engine"},
     "planning": {"errors", "syntax", "program", "engine", "proof", "grid", "checker"},
     "checker": set(),
-    "api": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker"},
-    "cli": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "api"},
+    "envs": {"errors", "syntax", "program", "engine", "proof", "checker"},
+    "api": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "envs"},
+    "cli": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "envs", "api"},
     "__init__": {"api", "errors"},
 }
 
