@@ -1,0 +1,170 @@
+"""MiniGrid planned by crl, against the real env: plans execute, are optimal, and their proofs check.
+
+The optimum is an independent breadth-first search written here over MiniGrid's own state (agent position and
+direction, carried object, the grid's encoding: door states and objects' places), driven by the env's own `step`
+on deep copies of the env; it knows nothing of crl's rules or of its encoding of states.
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib.util
+import json
+import subprocess
+import sys
+
+import pytest
+
+import crl
+from crl.envs import minigrid as mg
+from crl.errors import CrlError
+
+HAVE_EXTRA = all(importlib.util.find_spec(name) for name in ("minigrid", "gymnasium"))
+needs_extra = pytest.mark.skipif(not HAVE_EXTRA, reason="the minigrid extra is not installed: "
+                                                        "pip install 'crl[minigrid]'")
+
+IMMUTABLE = ("wall", "goal", "lava", "floor")
+
+
+def env_of(env_id: str, seed: int, **kwargs):
+    env = mg.make(env_id, **kwargs)
+    env.reset(seed=seed)
+    return env
+
+
+def state_key(u) -> tuple:
+    carrying = None if u.carrying is None else (u.carrying.type, u.carrying.color)
+    return tuple(int(v) for v in u.agent_pos), int(u.agent_dir), carrying, u.grid.encode().tobytes()
+
+
+def bfs_optimum(env, limit: int = 200) -> int | None:
+    """The fewest actions after which the env's own `step` ends the episode with a reward, or None.
+
+    Every action is tried from every state on a deep copy of the env. The copies share what `step` never changes
+    (spaces, the random generator, walls, goals, lava), and the observation is not generated: neither affects the
+    next state.
+    """
+    u = env.unwrapped
+    memo = {id(v): v for k, v in vars(u).items() if k not in ("grid", "carrying", "agent_pos", "agent_dir", "obj",
+                                                              "door", "step_count", "target_pos")}
+    for obj in u.grid.grid:
+        if obj is not None and obj.type in IMMUTABLE:
+            memo[id(obj)] = obj
+    root = copy.deepcopy(u, dict(memo))
+    root.gen_obs = lambda: None
+    seen = {state_key(root)}
+    frontier = [root]
+    for depth in range(1, limit + 1):
+        following = []
+        for state in frontier:
+            for action in range(len(mg.ACTIONS)):
+                child = copy.deepcopy(state, dict(memo))
+                _, reward, terminated, _, _ = child.step(action)
+                if terminated:
+                    if reward > 0:
+                        return depth
+                    continue
+                key = state_key(child)
+                if key not in seen:
+                    seen.add(key)
+                    following.append(child)
+        if not following:
+            return None
+        frontier = following
+    return None
+
+
+CASES = ([("MiniGrid-DoorKey-5x5-v0", s) for s in range(20)]
+         + [("MiniGrid-Unlock-v0", s) for s in range(8)]
+         + [("MiniGrid-GoToObject-6x6-N2-v0", s) for s in range(10)]
+         + [("MiniGrid-GoToDoor-5x5-v0", s) for s in range(8)]
+         + [("MiniGrid-Fetch-5x5-N2-v0", s) for s in range(10)]
+         + [("MiniGrid-SimpleCrossingS9N1-v0", s) for s in range(10)]
+         + [("MiniGrid-LavaCrossingS9N1-v0", s) for s in range(10)]
+         + [("MiniGrid-MultiRoom-N2-S4-v0", s) for s in range(10)]
+         + [("MiniGrid-KeyCorridorS3R1-v0", s) for s in range(10)]
+         + [("MiniGrid-UnlockPickup-v0", s) for s in range(3)])
+
+
+@needs_extra
+@pytest.mark.parametrize("env_id, seed", CASES, ids=[f"{e[9:]}-{s}" for e, s in CASES])
+def test_plan_is_optimal_executes_and_checks(env_id, seed):
+    env = env_of(env_id, seed)
+    optimum = bfs_optimum(env)
+    result = mg.plan(env)
+    assert result.solvable == (optimum is not None)
+    if optimum is None:
+        return
+    assert result.length == optimum
+    episode = mg.execute(env, result)
+    assert episode.terminated and episode.reward > 0, mg.describe(episode, seed)
+    assert episode.unchanged == []
+    assert len(result.steps) == len(result.states)      # one state before each action
+    verdict = crl.check(json.dumps(result.proof.to_json()))
+    assert verdict.valid and verdict.constructive, verdict.message
+
+
+def test_crl_imports_without_the_extra_and_names_it_when_used():
+    code = ("import sys; sys.modules['minigrid'] = None; import crl, crl.envs.minigrid as mg\n"
+            "try:\n    mg.make('MiniGrid-DoorKey-5x5-v0')\nexcept crl.CrlError as exc:\n    print(exc.code, exc.hint)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split()[0] == "missing_extra" and "pip install 'crl[minigrid]'" in out
+
+
+@needs_extra
+@pytest.mark.parametrize("env_id, name", [("MiniGrid-Dynamic-Obstacles-5x5-v0", "DynamicObstaclesEnv"),
+                                          ("MiniGrid-ObstructedMaze-1Dlh-v0", "ObstructedMaze_1Dlhb"),
+                                          ("MiniGrid-RedBlueDoors-6x6-v0", "RedBlueDoorEnv")])
+def test_an_unsupported_mission_is_a_clear_error_naming_it(env_id, name):
+    with pytest.raises(CrlError) as info:
+        mg.plan(env_of(env_id, 0))
+    assert info.value.code == "unsupported_mission" and name in str(info.value)
+
+
+@needs_extra
+def test_an_unknown_env_id_is_a_clear_error():
+    with pytest.raises(CrlError) as info:
+        mg.make("MiniGrid-NoSuchThing-v0")
+    assert info.value.code == "unknown_env" and "MiniGrid-NoSuchThing-v0" in str(info.value)
+
+
+@needs_extra
+def test_env_strings_enter_as_facts_never_as_rules():
+    programs = [mg.read(env_of(env_id, 1)).program() for env_id in ("MiniGrid-DoorKey-5x5-v0", "MiniGrid-Fetch-5x5-N2-v0")]
+    shipped = crl.parse(mg.dynamics_source(), mg.DYNAMICS_NAME)
+    assert {_digest(p) for p in programs} == {_digest(shipped)}
+    assert programs[1].facts["target"] and programs[0].facts.get("target", set()) == set()
+
+
+def _digest(program) -> str:
+    from crl.proof import program_digest
+
+    return program_digest(program)
+
+
+@needs_extra
+def test_toggle_names_the_key_and_the_action_that_picked_it_up():
+    result = mg.plan(env_of("MiniGrid-DoorKey-5x5-v0", 2))
+    toggle = next(s for s in result.steps if s.action == "toggle")
+    assert toggle.reason.startswith("the yellow door ahead is locked; carrying the yellow key since action ")
+    since = int(toggle.reason.split("since action ")[1].split(":")[0])
+    assert result.steps[since - 1].action == "pickup" and "yellow key" in result.steps[since - 1].reason
+    assert all(s.rule.endswith(")") and "crl/envs/minigrid.crl:" in s.rule for s in result.steps)
+
+
+@needs_extra
+@pytest.mark.parametrize("env_id", ["MiniGrid-DoorKey-6x6-v0", "MiniGrid-KeyCorridorS3R1-v0"])
+def test_the_agent_in_a_gymnasium_loop_solves_episodes_and_replans_after_a_detour(env_id):
+    env = mg.make(env_id)
+    agent = mg.ConstructiveAgent(env)
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        for t in range(env.unwrapped.max_steps):
+            action = agent.act(obs)
+            if seed == 2 and t == 1:
+                action = mg.ACTIONS.index("left") if agent.plan.actions[1] != "left" else mg.ACTIONS.index("right")
+            obs, reward, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                break
+        assert terminated and reward > 0
+    assert agent.plans_made == 4  # one per episode, and one after the detour
