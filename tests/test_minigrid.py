@@ -168,3 +168,33 @@ def test_the_agent_in_a_gymnasium_loop_solves_episodes_and_replans_after_a_detou
                 break
         assert terminated and reward > 0
     assert agent.plans_made == 4  # one per episode, and one after the detour
+
+
+@needs_extra
+def test_the_report_of_one_seed_writes_a_proof_that_checks_and_a_gif(tmp_path):
+    proof, gif = tmp_path / "proof.json", tmp_path / "plan.gif"
+    text, ok = crl.api.minigrid("MiniGrid-DoorKey-5x5-v0", [1], proof=str(proof), render=str(gif), optimum=True)
+    assert ok and "terminated True" in text and "WG" in text.splitlines()[0]
+    length = int(text.split("total: ")[1].split(" actions")[0])
+    assert f"optimum by breadth-first search over MiniGrid's state: {length} actions" in text
+    assert crl.check(proof.read_text()).valid
+    from PIL import Image
+
+    assert Image.open(gif).n_frames == length + 1
+
+
+@needs_extra
+def test_the_report_of_many_seeds_counts_successes_and_optima():
+    text, ok = crl.api.minigrid("MiniGrid-GoToDoor-5x5-v0", "0-4", optimum=True)
+    assert ok and "solved 5/5 (100%)" in text and "optimal (equal to a breadth-first search over MiniGrid's state): 5/5" in text
+
+
+@pytest.mark.parametrize("text, seeds", [("7", [7]), ("0-3", [0, 1, 2, 3]), ("1,4,9-10", [1, 4, 9, 10])])
+def test_seeds_are_read_from_ranges_and_lists(text, seeds):
+    assert mg.parse_seeds(text) == seeds
+
+
+@pytest.mark.parametrize("text", ["", "a", "3-1", "1-", "-2"])
+def test_bad_seeds_are_a_usage_error(text):
+    with pytest.raises(CrlError, match="bad seeds"):
+        mg.parse_seeds(text)

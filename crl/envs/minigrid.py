@@ -619,5 +619,107 @@ def render_map(env) -> str:
     return env.unwrapped.pprint_grid()
 
 
+def reference_optimum(env, limit: int = 200_000) -> int | None:
+    """The fewest actions to a reward by a breadth-first search over MiniGrid's own state, stepping deep copies
+    of the env with its own `step`: a check on the planner, which never uses it. None when no action sequence
+    is rewarded; raises `UsageError` past `limit` states.
+    """
+    import copy
+
+    u = env.unwrapped
+    memo = {id(v): v for k, v in vars(u).items() if k not in ("grid", "carrying", "agent_pos", "agent_dir", "obj",
+                                                              "door", "step_count", "target_pos")}
+    memo.update((id(obj), obj) for obj in u.grid.grid if obj is not None and obj.type in ("wall", "goal", "lava"))
+    root = copy.deepcopy(u, dict(memo))
+    root.gen_obs = lambda: None      # observations do not change the next state; they cost most of a step
+    seen, frontier, depth = {snapshot(root)}, [root], 0
+    while frontier:
+        depth += 1
+        following = []
+        for state in frontier:
+            for action in range(len(ACTIONS)):
+                child = copy.deepcopy(state, dict(memo))
+                _, reward, terminated, _, _ = child.step(action)
+                if terminated:
+                    if reward > 0:
+                        return depth
+                    continue
+                key = snapshot(child)
+                if key not in seen:
+                    seen.add(key)
+                    following.append(child)
+        if len(seen) > limit:
+            raise UsageError(f"the reference search passed {limit} states", hint="check the optimum on smaller envs")
+        frontier = following
+    return None
+
+
+def parse_seeds(text: str) -> list[int]:
+    """Seeds from `7`, `0-99` or `1,4,9-12`."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        low, dash, high = part.strip().partition("-")
+        if not low.isdigit() or (dash and (not high.isdigit() or int(high) < int(low))):
+            raise UsageError(f"bad seeds {text!r}", hint="give a seed, a range like 0-99, or a list like 1,4,9-12")
+        seeds.extend(range(int(low), int(high or low) + 1))
+    return seeds
+
+
+def save_frames(frames: list, path: str) -> None:
+    """The env's own rgb_array frames as a PNG (the last frame) or an animated GIF."""
+    try:
+        from PIL import Image
+    except ImportError:
+        raise UsageError("saving pictures needs Pillow", hint="pip install pillow") from None
+    images = [Image.fromarray(frame) for frame in frames]
+    if path.endswith(".gif"):
+        images[0].save(path, save_all=True, append_images=images[1:], duration=250, loop=0)
+    elif path.endswith(".png"):
+        images[-1].save(path)
+    else:
+        raise UsageError(f"cannot render to {path!r}", hint="name a .png or a .gif file")
+
+
+def command(env_id: str, seeds: list[int], *, proof_path: str | None = None, render_path: str | None = None,
+            optimum: bool = False) -> tuple[str, bool]:
+    """What `crl minigrid` prints, and whether every episode was solved (and, with `optimum`, optimal).
+
+    One seed: the map, the justified actions, the reward and `terminated`; many: one summary line.
+    """
+    import json
+
+    if proof_path or render_path:
+        if len(seeds) != 1:
+            raise UsageError("-o and --render take one seed", hint="use --seed N")
+    lines: list[str] = []
+    episodes, optimal = [], 0
+    for seed in seeds:
+        env = make(env_id, render_mode="rgb_array") if render_path else make(env_id)
+        env.reset(seed=seed)
+        picture = render_map(env)
+        best = reference_optimum(env) if optimum else None
+        result = plan(env)
+        episode = execute(env, result, frames=bool(render_path)) if result.solvable else Episode(result)
+        episodes.append(episode)
+        optimal += optimum and best == (result.length if result.solvable else None)
+        if len(seeds) == 1:
+            lines += [picture, "", describe(episode, seed).rstrip("\n")]
+            if optimum:
+                lines.append(f"optimum by breadth-first search over MiniGrid's state: {best} actions")
+    if len(seeds) > 1:
+        lines.append(Survey(env_id, seeds, episodes).summary())
+        if optimum:
+            lines.append(f"optimal (equal to a breadth-first search over MiniGrid's state): {optimal}/{len(seeds)}")
+    if proof_path and episodes[0].plan.solvable:
+        from pathlib import Path
+
+        Path(proof_path).write_text(json.dumps(episodes[0].plan.proof.to_json(), indent=1) + "\n", encoding="utf-8")
+    if render_path and episodes[0].frames:
+        save_frames(episodes[0].frames, render_path)
+    ok = all(e.success for e in episodes) and (not optimum or optimal == len(seeds))
+    return "\n".join(lines) + "\n", ok
+
+
 __all__ = ["ACTIONS", "ConstructiveAgent", "CrlError", "Episode", "Instance", "MISSIONS", "Plan", "Step", "Survey",
-           "describe", "execute", "make", "plan", "read", "run", "snapshot", "survey"]
+           "command", "describe", "execute", "make", "parse_seeds", "plan", "read", "reference_optimum", "run",
+           "snapshot", "survey"]
