@@ -97,4 +97,16 @@ def plan(program: Program):
     return _plan(program)
 
 
-__all__ = ["CrlError", "Model", "Program", "check", "evaluate", "load", "parse", "parse_query", "plan"]
+def minigrid(env_id: str, seeds, *, proof: str | None = None, render: str | None = None, optimum: bool = False):
+    """Plan MiniGrid episodes with their dynamics as rules, execute them in the env, and report (crl[minigrid]).
+
+    `seeds`: ints or text like "0-99". Returns (the report `crl minigrid` prints, whether every episode was solved
+    and, with `optimum`, as short as a breadth-first search over MiniGrid's own state). docs/minigrid.md.
+    """
+    from crl.envs import minigrid as _minigrid
+
+    seeds = _minigrid.parse_seeds(seeds) if isinstance(seeds, str) else [int(s) for s in seeds]
+    return _minigrid.command(env_id, seeds, proof_path=proof, render_path=render, optimum=optimum)
+
+
+__all__ = ["CrlError", "Model", "Program", "check", "evaluate", "load", "minigrid", "parse", "parse_query", "plan"]
