@@ -23,7 +23,7 @@ ALLOWED = {
     "proof": {"errors", "syntax", "program", "engine"},
     "planning": {"errors", "syntax", "program", "engine", "proof", "grid", "checker"},
     "checker": set(),
-    "envs": {"errors", "syntax", "program", "engine", "proof", "checker"},
+    "envs": {"errors", "syntax", "program", "engine", "proof", "planning", "checker"},
     "api": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "envs"},
     "cli": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "envs", "api"},
     "__init__": {"api", "errors"},

@@ -198,3 +198,16 @@ def test_seeds_are_read_from_ranges_and_lists(text, seeds):
 def test_bad_seeds_are_a_usage_error(text):
     with pytest.raises(CrlError, match="bad seeds"):
         mg.parse_seeds(text)
+
+
+@needs_extra
+def test_q_learning_in_the_real_env_learns_no_shorter_plan_than_the_planner_and_wastes_actions():
+    from crl.envs import minigrid_qlearning as q
+
+    comparison = q.compare("MiniGrid-Empty-5x5-v0", 0, seeds=1, config=q.QConfig(episodes=60))
+    run = comparison.runs[0]
+    assert run.final_success and run.final_length == comparison.plan.length == bfs_optimum(env_of("MiniGrid-Empty-5x5-v0", 0))
+    assert run.stable_episode is not None and run.frames_to_stable == sum(run.frames[:run.stable_episode])
+    assert sum(run.useless) > 0 and comparison.episode.unchanged == []
+    table = comparison.table()
+    assert f"optimum {comparison.plan.length} actions" in table and "1/1 runs stable" in table
