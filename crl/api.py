@@ -109,4 +109,11 @@ def minigrid(env_id: str, seeds, *, proof: str | None = None, render: str | None
     return _minigrid.command(env_id, seeds, proof_path=proof, render_path=render, optimum=optimum)
 
 
-__all__ = ["CrlError", "Model", "Program", "check", "evaluate", "load", "minigrid", "parse", "parse_query", "plan"]
+def minigrid_compare(env_id: str, env_seed: int = 0, seeds: int = 3, episodes: int = 300) -> str:
+    """The planner against tabular Q-learning in one MiniGrid layout: the table `crl compare --minigrid` prints."""
+    from crl.envs import minigrid_qlearning as _q
+
+    return _q.compare(env_id, env_seed, seeds, _q.QConfig(episodes=episodes)).table()
+
+
+__all__ = ["CrlError", "Model", "Program", "check", "evaluate", "load", "minigrid", "minigrid_compare", "parse", "parse_query", "plan"]
