@@ -91,6 +91,8 @@ MISSIONS: dict[str, Mission] = {
     "MultiRoomEnv": _GOAL_SQUARE,
     "LockedRoomEnv": _GOAL_SQUARE,
     "FourRoomsEnv": _GOAL_SQUARE,
+    "LavaGapEnv": _GOAL_SQUARE,
+    "DistShiftEnv": _GOAL_SQUARE,
     "UnlockEnv": Mission("open", r"open the door"),
     "UnlockPickupEnv": _PICKUP,
     "BlockedUnlockPickupEnv": _PICKUP,
@@ -655,7 +657,11 @@ def reference_optimum(env, limit: int = 200_000) -> int | None:
 
 
 def parse_seeds(text: str) -> list[int]:
-    """Seeds from `7`, `0-99` or `1,4,9-12`."""
+    """Seeds from `7`, `0-99` or `1,4,9-12`.
+
+    >>> parse_seeds("1,4,9-11")
+    [1, 4, 9, 10, 11]
+    """
     seeds: list[int] = []
     for part in text.split(","):
         low, dash, high = part.strip().partition("-")
