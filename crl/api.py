@@ -116,4 +116,5 @@ def minigrid_compare(env_id: str, env_seed: int = 0, seeds: int = 3, episodes: i
     return _q.compare(env_id, env_seed, seeds, _q.QConfig(episodes=episodes)).table()
 
 
-__all__ = ["CrlError", "Model", "Program", "check", "evaluate", "load", "minigrid", "minigrid_compare", "parse", "parse_query", "plan"]
+__all__ = ["CrlError", "Model", "Program", "check", "evaluate", "load", "minigrid", "minigrid_compare", "parse",
+           "parse_query", "plan"]

@@ -16,6 +16,7 @@ import sys
 import pytest
 
 import crl
+from crl import checker
 from crl.envs import minigrid as mg
 from crl.errors import CrlError
 
@@ -100,7 +101,7 @@ def test_plan_is_optimal_executes_and_checks(env_id, seed):
     assert episode.terminated and episode.reward > 0, mg.describe(episode, seed)
     assert episode.unchanged == []
     assert len(result.steps) == len(result.states)      # one state before each action
-    verdict = crl.check(json.dumps(result.proof.to_json()))
+    verdict = checker.check(json.dumps(result.proof.to_json()))
     assert verdict.valid and verdict.constructive, verdict.message
 
 
@@ -130,7 +131,8 @@ def test_an_unknown_env_id_is_a_clear_error():
 
 @needs_extra
 def test_env_strings_enter_as_facts_never_as_rules():
-    programs = [mg.read(env_of(env_id, 1)).program() for env_id in ("MiniGrid-DoorKey-5x5-v0", "MiniGrid-Fetch-5x5-N2-v0")]
+    programs = [mg.read(env_of(env_id, 1)).program()
+                for env_id in ("MiniGrid-DoorKey-5x5-v0", "MiniGrid-Fetch-5x5-N2-v0")]
     shipped = crl.parse(mg.dynamics_source(), mg.DYNAMICS_NAME)
     assert {_digest(p) for p in programs} == {_digest(shipped)}
     assert programs[1].facts["target"] and programs[0].facts.get("target", set()) == set()
@@ -186,7 +188,8 @@ def test_the_report_of_one_seed_writes_a_proof_that_checks_and_a_gif(tmp_path):
 @needs_extra
 def test_the_report_of_many_seeds_counts_successes_and_optima():
     text, ok = crl.api.minigrid("MiniGrid-GoToDoor-5x5-v0", "0-4", optimum=True)
-    assert ok and "solved 5/5 (100%)" in text and "optimal (equal to a breadth-first search over MiniGrid's state): 5/5" in text
+    assert ok and "solved 5/5 (100%)" in text
+    assert "optimal (equal to a breadth-first search over MiniGrid's state): 5/5" in text
 
 
 @pytest.mark.parametrize("text, seeds", [("7", [7]), ("0-3", [0, 1, 2, 3]), ("1,4,9-10", [1, 4, 9, 10])])
@@ -206,7 +209,8 @@ def test_q_learning_in_the_real_env_learns_no_shorter_plan_than_the_planner_and_
 
     comparison = q.compare("MiniGrid-Empty-5x5-v0", 0, seeds=1, config=q.QConfig(episodes=60))
     run = comparison.runs[0]
-    assert run.final_success and run.final_length == comparison.plan.length == bfs_optimum(env_of("MiniGrid-Empty-5x5-v0", 0))
+    optimum = bfs_optimum(env_of("MiniGrid-Empty-5x5-v0", 0))
+    assert run.final_success and run.final_length == comparison.plan.length == optimum
     assert run.stable_episode is not None and run.frames_to_stable == sum(run.frames[:run.stable_episode])
     assert sum(run.useless) > 0 and comparison.episode.unchanged == []
     table = comparison.table()

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 
 from crl.engine import evaluate
-from crl.errors import CrlError, UsageError, WorldError
+from crl.errors import UsageError, WorldError
 from crl.program import Program
 from crl.proof import Proof, extract
 
@@ -64,16 +64,18 @@ def _base_program() -> Program:
     return Program.from_text(dynamics_source(), DYNAMICS_NAME)
 
 
-# --- missions ---------------------------------------------------------------------------------------------------
-
 @dataclass(frozen=True)
 class Mission:
-    """What an env class rewards, as its `step` says: the pattern of its mission string and the goal it names."""
+    """What an env class rewards, as its `step` says: the pattern of its mission string and the goal it names.
 
-    kind: str           # goal: a goal square; open: a door; pickup: one object (by identity); fetch: any match;
-    pattern: str        # goto: a cell beside an object or door, then `done`
-    pickup_ends: bool = False
-    toggle_ends: bool = False
+    `kind` is `goal` (enter a goal square), `open` (open the one door), `pickup` (pick up the env's `obj`), `fetch`
+    (pick up any object the mission describes) or `goto` (`done` beside the env's `target_pos`).
+    """
+
+    kind: str
+    pattern: str
+    pickup_ends: bool = False   # any pickup ends the episode (Fetch)
+    toggle_ends: bool = False   # any toggle ends the episode (GoTo)
 
 
 _COLOUR = r"(?P<colour>red|green|blue|purple|yellow|grey)"
@@ -110,11 +112,9 @@ def supported() -> list[str]:
     return sorted(MISSIONS)
 
 
-# --- reading an env ---------------------------------------------------------------------------------------------
-
 @dataclass(frozen=True)
 class Thing:
-    """A movable object in a slot (1..3), or a door (`slot` 0), as the instance names it."""
+    """A movable object (key, ball, box) and its slot (1..3) in the state's field P."""
 
     slot: int
     type: str
@@ -139,7 +139,8 @@ class Instance:
     start: tuple[int, int, int, int, int, int]
     facts: dict[str, list[tuple]] = field(default_factory=dict)
     objects: list = field(default_factory=list)      # the WorldObj of each slot, to follow them in the env
-    goal_text: str = ""
+    goal_text: str = ""                              # the goal in words
+    target_text: str = ""                            # what a `done` must be beside (goto missions)
 
     def code(self, x: int, y: int) -> int:
         return y * self.width + x + 1
@@ -237,7 +238,8 @@ def _new_slot(instance: Instance, obj, cell, name: str) -> int:
         raise UsageError(f"{name}: a box that holds an object is not modelled (toggling it would reveal the "
                          f"{obj.contains.color} {obj.contains.type})", code="unsupported_mission")
     if obj.type not in MOVABLE:
-        raise UsageError(f"{name}: the agent carries a {obj.type}, which crl does not model", code="unsupported_mission")
+        raise UsageError(f"{name}: the agent carries a {obj.type}, which crl does not model",
+                         code="unsupported_mission")
     if len(instance.things) == SLOTS:
         raise UsageError(f"{name}: more than {SLOTS} movable objects (keys, balls, boxes); the dynamics track "
                          f"{SLOTS}", code="unsupported_mission")
@@ -280,7 +282,8 @@ def _mission_facts(instance: Instance, u, match: re.Match, facts: dict[str, list
         if not described:
             raise UsageError(f"{name}: no {wanted['colour']} {wanted['type']} on the grid", code="unsupported_mission")
         facts["target"] = [(t.slot,) for t in described]
-        instance.goal_text = f"pick up a {wanted['colour']} {wanted['type']} (picking up anything else ends the episode)"
+        instance.goal_text = (f"pick up a {wanted['colour']} {wanted['type']} "
+                              f"(picking up anything else ends the episode)")
     else:  # goto: the env rewards `done` beside its target_pos
         cell = tuple(int(v) for v in getattr(u, "target_pos", ()))
         thing = next((t for t in described if t.cell == cell), None)
@@ -290,10 +293,9 @@ def _mission_facts(instance: Instance, u, match: re.Match, facts: dict[str, list
             raise UsageError(f"{name}: the env's target {cell} is not the {wanted['colour']} {wanted['type']}",
                              code="unsupported_mission")
         facts["target_cell"] = [cell]
-        instance.goal_text = f"go beside the {wanted['colour']} {wanted['type']} at ({cell[0]},{cell[1]}) and do done"
+        instance.target_text = f"the {wanted['colour']} {wanted['type']} at ({cell[0]},{cell[1]})"
+        instance.goal_text = f"go beside {instance.target_text} and do done"
 
-
-# --- plans ------------------------------------------------------------------------------------------------------
 
 State = tuple[int, int, int, int, int, int]
 
@@ -467,10 +469,8 @@ class _Justifier:
             if locked:
                 return f"the {colour} door ahead is locked; {self._carrying(state[3])}: it opens, {done}"
             return f"the {colour} door ahead is closed: it opens, {done}"
-        return f"the agent is beside the mission's target: {self.instance.goal_text.split(' and do')[0]}; {done}"
+        return f"the agent is beside {self.instance.target_text}: {done}"
 
-
-# --- executing plans in the real env ----------------------------------------------------------------------------
 
 def snapshot(env) -> tuple:
     """MiniGrid's own state, independent of crl's encoding: agent, carried object and the grid's encoding."""
@@ -542,16 +542,13 @@ class ConstructiveAgent:
         return self.plan
 
     def act(self, obs=None) -> int:
-        u = self.env.unwrapped
-        if self.plan is None or u.step_count == 0 or self.next >= len(self.plan.steps) or \
-                (self.next < len(self.plan.states) and self.plan.instance.state_of(self.env) != self.plan.states[self.next]):
+        fresh = self.plan is None or self.env.unwrapped.step_count == 0 or self.next >= len(self.plan.steps)
+        if fresh or self.plan.instance.state_of(self.env) != self.plan.states[self.next]:
             self.reset()
         action = self.plan.steps[self.next].action
         self.next += 1
         return ACTIONS.index(action)
 
-
-# --- many seeds -------------------------------------------------------------------------------------------------
 
 def make(env_id: str, **kwargs):
     """A gymnasium env of MiniGrid's by id, or a clear error naming the unknown id."""
@@ -726,6 +723,6 @@ def command(env_id: str, seeds: list[int], *, proof_path: str | None = None, ren
     return "\n".join(lines) + "\n", ok
 
 
-__all__ = ["ACTIONS", "ConstructiveAgent", "CrlError", "Episode", "Instance", "MISSIONS", "Plan", "Step", "Survey",
+__all__ = ["ACTIONS", "ConstructiveAgent", "Episode", "Instance", "MISSIONS", "Plan", "Step", "Survey",
            "command", "describe", "execute", "make", "parse_seeds", "plan", "read", "reference_optimum", "run",
            "snapshot", "survey"]

@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass
 
 from crl.envs import minigrid as mg
+from crl.errors import UsageError
 from crl.planning.qlearning import stable_episode
 
 
@@ -171,7 +172,8 @@ class Comparison:
         def line(cells) -> str:
             return "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths)) + " |"
 
-        title = f"{self.env_id} seed {self.env_seed}: {self.plan.instance.mission_text!r}, optimum {self.plan.length} actions"
+        title = (f"{self.env_id} seed {self.env_seed}: {self.plan.instance.mission_text!r}, "
+                 f"optimum {self.plan.length} actions")
         rule = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
         return "\n".join([title, "", line(header), rule] + [line(r) for r in rows]) + "\n"
 
@@ -182,7 +184,7 @@ def compare(env_id: str, env_seed: int = 0, seeds: int = 3, config: QConfig = QC
     env.reset(seed=env_seed)
     result = mg.plan(env)
     if not result.solvable:
-        raise mg.UsageError(f"{env_id} seed {env_seed}: {result.explanation}", code="unsolvable")
+        raise UsageError(f"{env_id} seed {env_seed}: {result.explanation}", code="unsolvable")
     episode = mg.execute(env, result)
     runs = [train(env_id, env_seed, result.length, QConfig(**{**config.__dict__, "seed": s})) for s in range(seeds)]
     return Comparison(env_id, env_seed, result, episode, runs)
