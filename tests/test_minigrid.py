@@ -105,6 +105,67 @@ def test_plan_is_optimal_executes_and_checks(env_id, seed):
     assert verdict.valid and verdict.constructive, verdict.message
 
 
+MIDWAY = [(env_id, s) for env_id in ("MiniGrid-DoorKey-5x5-v0", "MiniGrid-KeyCorridorS3R1-v0", "MiniGrid-Unlock-v0",
+                                     "MiniGrid-BlockedUnlockPickup-v0") for s in range(4)]
+
+
+def walk(env, seed: int, changes: int = 40) -> None:
+    """Random actions that change the state and do not end the episode (`done` excluded), so that a plan starts
+    holding an object, with doors open or closed again and objects moved."""
+    import random
+
+    u = env.unwrapped
+    rng = random.Random(seed)
+    changed = 0
+    while changed < changes:
+        action = rng.choice([a for a in range(len(mg.ACTIONS)) if mg.ACTIONS[a] != "done"])
+        trial = copy.deepcopy(u)
+        before = state_key(trial)
+        if not trial.step(action)[2] and state_key(trial) != before:
+            u.step(action)
+            changed += 1
+
+
+@needs_extra
+@pytest.mark.parametrize("env_id, seed", MIDWAY, ids=[f"{e[9:]}-{s}" for e, s in MIDWAY])
+def test_plans_from_midway_states_are_optimal_and_execute(env_id, seed):
+    env = env_of(env_id, seed)
+    walk(env, seed)
+    optimum = bfs_optimum(env) if env_id != "MiniGrid-BlockedUnlockPickup-v0" else None  # too slow to search
+    result = mg.plan(env)
+    assert result.solvable
+    if optimum is not None:
+        assert result.length == optimum
+    episode = mg.execute(env, result)
+    assert episode.success and episode.unchanged == []
+
+
+@needs_extra
+def test_the_midway_states_hold_objects_and_have_doors_open():
+    starts, moved = [], 0
+    for env_id, seed in MIDWAY:
+        env = env_of(env_id, seed)
+        fresh = mg.read(env).start
+        walk(env, seed)
+        starts.append(mg.read(env).start)
+        moved += starts[-1][4] != fresh[4]
+    assert any(start[3] for start in starts)                         # carrying
+    assert any(start[5] & 3 == 3 for start in starts)                # a door open
+    assert any(start[5] & 3 == 2 for start in starts)                # a door unlocked and closed again
+    assert moved >= len(MIDWAY) // 2                                 # objects moved
+
+
+@needs_extra
+def test_an_unsolvable_state_is_reported_as_such():
+    env = env_of("MiniGrid-DoorKey-5x5-v0", 0)
+    u = env.unwrapped
+    key = next(i for i, obj in enumerate(u.grid.grid) if obj is not None and obj.type == "key")
+    u.grid.set(key % u.width, key // u.width, None)
+    assert bfs_optimum(env) is None
+    result = mg.plan(env)
+    assert not result.solvable and "no sequence of actions accomplishes the mission" in result.explanation
+
+
 def test_crl_imports_without_the_extra_and_names_it_when_used():
     code = ("import sys; sys.modules['minigrid'] = None; import crl, crl.envs.minigrid as mg\n"
             "try:\n    mg.make('MiniGrid-DoorKey-5x5-v0')\nexcept crl.CrlError as exc:\n    print(exc.code, exc.hint)")

@@ -154,6 +154,7 @@ class Instance:
     def program(self) -> Program:
         """The shipped dynamics with this instance's facts (the rules are parsed once per process)."""
         program = _base_program().with_facts({})
+        program.arities = dict(program.arities)  # the cached rules' arities stay as parsed
         for pred, rows in self.facts.items():
             program.add_facts(pred, rows)
         return program
