@@ -8,7 +8,6 @@ on deep copies of the env; it knows nothing of crl's rules or of its encoding of
 from __future__ import annotations
 
 import copy
-import importlib.util
 import json
 import subprocess
 import sys
@@ -20,7 +19,12 @@ from crl import checker
 from crl.envs import minigrid as mg
 from crl.errors import CrlError
 
-HAVE_EXTRA = all(importlib.util.find_spec(name) for name in ("minigrid", "gymnasium"))
+try:
+    import gymnasium  # noqa: F401
+    import minigrid  # noqa: F401
+    HAVE_EXTRA = True
+except ImportError:
+    HAVE_EXTRA = False
 needs_extra = pytest.mark.skipif(not HAVE_EXTRA, reason="the minigrid extra is not installed: "
                                                         "pip install 'crl[minigrid]'")
 
