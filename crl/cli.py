@@ -303,6 +303,12 @@ def cmd_plan(args) -> int:
 
 def cmd_compare(args) -> int:
     from crl import api
+
+    if args.minigrid:
+        sys.stdout.write(api.minigrid_compare(args.minigrid, args.env_seed, args.seeds, args.episodes or 300))
+        return 0
+    if not args.files:
+        raise UsageError("compare needs a world file or --minigrid ENV_ID")
     from crl.planning.experiment import ProgressBar, compare, render_table, to_json
     from crl.planning.qlearning import QConfig
 
@@ -334,6 +340,15 @@ def cmd_compare(args) -> int:
         table = render_table(comparison)
         sys.stdout.write(table if table.endswith("\n") else table + "\n")
     return 0
+
+
+def cmd_minigrid(args) -> int:
+    from crl import api
+
+    seeds = args.seeds if args.seeds is not None else [args.seed]
+    text, ok = api.minigrid(args.env_id, seeds, proof=args.output, render=args.render, optimum=args.optimum)
+    sys.stdout.write(text)
+    return 0 if ok else 1
 
 
 def cmd_explain(args) -> int:
@@ -433,12 +448,31 @@ def build_parser() -> argparse.ArgumentParser:
                                          "several seeds in the same simulator; print invalid actions, episodes "
                                          "until a stable policy, plan length against the optimum, wall time and "
                                          "whether each action is justified (docs/experiment.md).")
-    compare.add_argument("files", nargs="+", metavar="WORLD.crl")
+    compare.add_argument("files", nargs="*", metavar="WORLD.crl")
     compare.add_argument("--episodes", type=int, metavar="N", help="Q-learning episodes per seed (default 5000)")
     compare.add_argument("--seeds", type=int, default=5, metavar="K", help="seeds 0..K-1 (default 5)")
     compare.add_argument("--out", metavar="DIR", help="write comparison.json and the figures (PNG) here")
     compare.add_argument("--format", choices=["text", "json"], default="text")
+    compare.add_argument("--minigrid", metavar="ENV_ID", help="compare in a MiniGrid env instead (crl[minigrid], "
+                         "docs/minigrid.md); Q-learning's episodes default to 300")
+    compare.add_argument("--env-seed", type=int, default=0, metavar="N", help="the MiniGrid layout's seed (default 0)")
     compare.set_defaults(handler=cmd_compare)
+
+    minigrid = sub.add_parser("minigrid", help="plan a MiniGrid env with its dynamics as rules; execute the plan",
+                              description="Reset a MiniGrid env (crl[minigrid]) with a seed, plan its mission with "
+                                          "MiniGrid's dynamics as crl rules, execute the plan in the env and print "
+                                          "the map, the justified actions, the reward and terminated; with --seeds, "
+                                          "one summary line. Exit 1 unless every episode is rewarded "
+                                          "(docs/minigrid.md).")
+    minigrid.add_argument("env_id", metavar="ENV_ID", help="e.g. MiniGrid-DoorKey-8x8-v0")
+    which = minigrid.add_mutually_exclusive_group()
+    which.add_argument("--seed", type=int, default=0, metavar="N", help="the env's seed (default 0)")
+    which.add_argument("--seeds", metavar="RANGE", help="many seeds: 0-99 or 1,4,9-12")
+    minigrid.add_argument("-o", "--output", metavar="proof.json", help="write the plan's proof here (one seed)")
+    minigrid.add_argument("--render", metavar="FILE.png|FILE.gif", help="save the env's rgb_array frames (one seed)")
+    minigrid.add_argument("--optimum", action="store_true", help="also check the plan length against a "
+                          "breadth-first search over MiniGrid's own state (slow on large envs)")
+    minigrid.set_defaults(handler=cmd_minigrid)
 
     explain = sub.add_parser("explain", help="the chain of subgoals a plan or a proof depends on",
                              description="For a world: the keys the shortest plan must hold before the doors it "

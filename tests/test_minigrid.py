@@ -280,3 +280,18 @@ def test_q_learning_in_the_real_env_learns_no_shorter_plan_than_the_planner_and_
     assert sum(run.useless) > 0 and comparison.episode.unchanged == []
     table = comparison.table()
     assert f"optimum {comparison.plan.length} actions" in table and "1/1 runs stable" in table
+
+
+@needs_extra
+def test_the_command_plans_executes_and_writes_a_proof_crl_check_accepts(tmp_path, capsys):
+    from crl.cli import main
+
+    proof = tmp_path / "proof.json"
+    assert main(["minigrid", "MiniGrid-Unlock-v0", "--seed", "3", "-o", str(proof)]) == 0
+    out = capsys.readouterr().out
+    assert "terminated True" in out and "toggle: the" in out
+    assert main(["check", str(proof)]) == 0 and capsys.readouterr().out.startswith("valid")
+    assert main(["minigrid", "MiniGrid-Dynamic-Obstacles-5x5-v0"]) == 2
+    assert "unsupported_mission" in capsys.readouterr().err
+    assert main(["compare", "--minigrid", "MiniGrid-Empty-5x5-v0", "--seeds", "1", "--episodes", "20"]) == 0
+    assert "| each action justified" in capsys.readouterr().out
