@@ -539,7 +539,26 @@ def explain(path: str | Path, *, goal: str | None = None) -> tuple[bool, str]:
     return True, summarize(prove(program, goal).proofs[0])
 
 
+def minigrid(env_id: str, seeds, *, proof: str | None = None, render: str | None = None, optimum: bool = False):
+    """Plan MiniGrid episodes with their dynamics as rules, execute them in the env, and report (crl[minigrid]).
+
+    `seeds`: ints or text like "0-99". Returns (the report `crl minigrid` prints, whether every episode was solved
+    and, with `optimum`, as short as a breadth-first search over MiniGrid's own state). docs/minigrid.md.
+    """
+    from crl.envs import minigrid as _minigrid
+
+    seeds = _minigrid.parse_seeds(seeds) if isinstance(seeds, str) else [int(s) for s in seeds]
+    return _minigrid.command(env_id, seeds, proof_path=proof, render_path=render, optimum=optimum)
+
+
+def minigrid_compare(env_id: str, env_seed: int = 0, seeds: int = 3, episodes: int = 300) -> str:
+    """The planner against tabular Q-learning in one MiniGrid layout: the table `crl compare --minigrid` prints."""
+    from crl.envs import minigrid_qlearning as _q
+
+    return _q.compare(env_id, env_seed, seeds, _q.QConfig(episodes=episodes)).table()
+
+
 __all__ = ["__version__", "CrlError", "Model", "ProofFormatError", "Program", "check", "evaluate", "load", "parse", "parse_query",
            "plan", "answer", "check_file", "compare", "explain", "plan_json", "plan_svg", "plan_text", "plan_via",
            "prove", "read_proof", "show", "write", "writing", "comparison_json", "comparison_table", "elapsed",
-           "progress_bar", "LARGE_MAP", "MAX_SEEDS", "STAGES", "Answers", "Proved"]
+           "progress_bar", "minigrid", "minigrid_compare", "LARGE_MAP", "MAX_SEEDS", "STAGES", "Answers", "Proved"]

@@ -25,7 +25,8 @@ ALLOWED = {
     "proof": {"errors", "syntax", "program", "engine"},
     "planning": {"errors", "syntax", "program", "engine", "proof", "grid", "checker", "output"},
     "checker": set(),
-    "api": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "output"},
+    "envs": {"errors", "syntax", "program", "engine", "proof", "planning", "checker", "output"},
+    "api": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "output", "envs"},
     "cli": {"errors", "api"},
     "__init__": {"api", "errors"},
 }
