@@ -98,3 +98,37 @@ def plan(program: Program):
 
 
 __all__ = ["CrlError", "Model", "Program", "check", "evaluate", "load", "parse", "parse_query", "plan"]
+
+
+def certify_not_derivable(program: Program, goal: str) -> dict:
+    """A certificate (a dict, format "crl-certificate") that no fact matching `goal` follows from `program`.
+
+    Raises `UsageError` with code `derivable` when one does (prove it instead). docs/proof-format.md,
+    "Certificates", says what the checker verifies.
+    """
+    from crl.proof.certify import not_derivable
+
+    return not_derivable(program, goal)
+
+
+def certify_plan(program: Program, result=None) -> dict:
+    """A certificate for the plan of a world program (`result`, as `plan(program)` returns it, or planned now):
+    "shortest" for a plan, "not derivable" of `plan_goal(X, Y, M)` for an unsolvable world."""
+    from crl.proof.certify import shortest, unsolvable
+
+    result = plan(program) if result is None else result
+    return shortest(result) if result.solvable else unsolvable(program)
+
+
+def check_certificate(data, program: Program | None = None):
+    """`check` for a certificate; with `program`, also verify that its embedded rules and input facts are
+    `program`'s (that part uses crl's parser and compiler)."""
+    result = _checker.check(data)
+    if program is None or not result.valid:
+        return result
+    from crl.proof.certify import compare_certificate
+
+    problem = compare_certificate(data, program)
+    if problem is None:
+        return result
+    return dataclasses.replace(result, valid=False, message=f"invalid: {problem}")

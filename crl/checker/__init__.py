@@ -1,9 +1,11 @@
-"""crl's independent proof checker: reads proof.json (format "crl-proof", version 1) and says whether it holds.
+"""crl's independent proof checker: reads proof.json (format "crl-proof", version 1), or a certificate (format
+"crl-certificate") for a "no" or a "shortest", and says whether it holds.
 
 Owns: the checker, and nothing else of crl. It imports only the Python standard library and its own modules, never
 the rest of crl, so that a bug in the engine cannot hide in the code that checks it. Modules, in the order a
 reviewer should read them: `kernel` (what a valid proof is, as small match-or-fail rules), `terms` (arithmetic,
-comparisons, message rendering), `evaluate` (the closed world for negated literals), `schema` (the JSON shape).
+comparisons, message rendering), `evaluate` (the closed world for negated literals), `schema` (the JSON shape), `certificate` (closed models and
+breadth-first layers).
 docs/proof-format.md documents the format and every check.
 
 >>> digest = program_digest({"rules": []})
@@ -22,19 +24,25 @@ from __future__ import annotations
 
 import os
 
+from crl.checker.certificate import CertificateResult, check_certificate, is_certificate, read_certificate
 from crl.checker.kernel import Result, check_proof
-from crl.checker.schema import FORMAT, VERSION, ProofFormatError, program_digest, read
+from crl.checker.schema import FORMAT, VERSION, ProofFormatError, parse_json, program_digest, read
 
-__all__ = ["FORMAT", "VERSION", "ProofFormatError", "Result", "check", "check_file", "program_digest"]
+__all__ = ["FORMAT", "VERSION", "CertificateResult", "ProofFormatError", "Result", "check", "check_file",
+           "program_digest"]
 
 
-def check(data) -> Result:
+def check(data) -> Result | CertificateResult:
     """The verdict on a proof given as a dict (as `json.loads` returns it) or as JSON text (str or bytes).
 
     A proof that is well formed but wrong gives `Result(valid=False, ...)`; input that is not a well-formed
-    proof.json v1 raises ProofFormatError naming the JSON path at fault.
+    proof.json v1 raises ProofFormatError naming the JSON path at fault. A certificate (format "crl-certificate",
+    a "no" or a "shortest") gives a `CertificateResult`.
     """
-    return check_proof(read(data))
+    parsed = parse_json(data) if isinstance(data, (str, bytes, bytearray)) else data
+    if is_certificate(parsed):
+        return check_certificate(read_certificate(parsed))
+    return check_proof(read(parsed if isinstance(parsed, dict) else data))  # read names a non-object's fault
 
 
 def check_file(path: str | os.PathLike) -> Result:
