@@ -132,3 +132,12 @@ def check_certificate(data, program: Program | None = None):
     if problem is None:
         return result
     return dataclasses.replace(result, valid=False, message=f"invalid: {problem}")
+
+
+def export_coq(data) -> str:
+    """A proof (a dict, JSON text or bytes) as a Coq .v file: coqc accepts it exactly when the derivation holds,
+    and its `Print Assumptions goal` lists the negations over derived facts it assumes (docs/proof-format.md,
+    "Coq")."""
+    from crl.export import export_coq as _export_coq
+
+    return _export_coq(data)

@@ -1,7 +1,8 @@
 """The house rules, enforced: dependencies point one way, and the checker stands alone.
 
 errors <- syntax <- program <- engine <- proof <- planning <- api <- cli, with grid below
-program and beside planning; the checker imports nothing from crl but itself.
+program and beside planning; the checker imports nothing from crl but itself; export (proof.json to Coq) reads
+proofs with the checker's schema and uses nothing of the engine.
 """
 
 from __future__ import annotations
@@ -23,8 +24,9 @@ ALLOWED = {
     "proof": {"errors", "syntax", "program", "engine"},
     "planning": {"errors", "syntax", "program", "engine", "proof", "grid", "checker"},
     "checker": set(),
-    "api": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker"},
-    "cli": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "api"},
+    "export": {"errors", "checker"},
+    "api": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "export"},
+    "cli": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "export", "api"},
     "__init__": {"api", "errors"},
 }
 
