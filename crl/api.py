@@ -141,3 +141,18 @@ def export_coq(data) -> str:
     from crl.export import export_coq as _export_coq
 
     return _export_coq(data)
+
+
+def certify_plan_via(program: Program, subgoals: str, result=None) -> dict:
+    """A certificate (kind "segments") that the plan through `subgoals` (as `crl plan --via` takes them) is
+    shortest segment by segment, each from where the previous one ended; `result` is its `plan_via` result, or
+    planned now. Raises `UsageError` when the world has no plan through them."""
+    from crl.planning.chain import _condition, parse_subgoals, plan_via
+    from crl.proof.certify import segments
+
+    atoms = parse_subgoals(subgoals)
+    result = plan_via(program, atoms) if result is None else result
+    if not result.plan.solvable:
+        raise UsageError(f"no plan through the subgoals to certify: {result.plan.explanation}")
+    conditions = [", ".join(map(str, _condition(atom, program))) for atom in atoms] + ["goal(X, Y)"]
+    return segments(program, conditions, [segment.end for segment in result.segments])

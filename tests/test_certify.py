@@ -101,7 +101,7 @@ def test_tampered_certificates_are_rejected_with_a_reason():
 
 @pytest.mark.parametrize("content, message", [
     ({"version": 2}, "version: unsupported version 2"),
-    ({"kind": "maybe"}, 'kind: expected "not-derivable" or "shortest"'),
+    ({"kind": "maybe"}, 'kind: expected "not-derivable", "shortest" or "segments"'),
     ({"extra": 1}, 'top level: unexpected field "extra"'),
     ({"model": {"path": [["a", 1.5]]}}, "1.5"),
 ])
@@ -238,3 +238,30 @@ def test_the_api_certifies_and_checks_against_the_program(tmp_path):
     paper = crl.load(WORLDS / "paper.crl")
     assert api.check_certificate(api.certify_plan(paper, crl.plan(paper)), paper).message.startswith(
         "valid: shortest: ")
+
+
+@pytest.mark.parametrize("subgoals", ["has_key(a); has_key(b)", "at(7, 1); has_key(b)"])
+def test_a_chained_plan_is_certified_shortest_segment_by_segment(subgoals):
+    from crl import api
+    from crl.planning.chain import plan_via
+
+    program = crl.load(WORLDS / "paper.crl")
+    via = plan_via(program, subgoals)
+    data = api.certify_plan_via(program, subgoals, via)
+    lengths = [segment.length for segment in via.segments]
+    assert [part["length"] for part in data["segments"]] == lengths
+    result = checker.check(json.dumps(data))
+    assert result.message == (f"valid: segments: {len(lengths)} segments of {', '.join(map(str, lengths))} moves "
+                              f"({sum(lengths)} in all), each shortest from where the previous one ended"), result
+    elsewhere = copy.deepcopy(data)
+    elsewhere["segments"][1]["inputs"]["at"] = data["segments"][0]["inputs"]["at"]  # restart at the start
+    assert checker.check(elsewhere).message.startswith("invalid: segment 2: ")
+    rules = data["segments"][1]["program"]["rules"]
+    up = next(i for i, rule in enumerate(rules) if rule["text"].startswith("at(X, Y2, M2)"))
+    for replaced in (3, up):  # a rule of reached/2, which the states do not use, and the move up
+        forged = copy.deepcopy(data)
+        segment = forged["segments"][1]
+        segment["program"]["rules"][replaced] = dict(rules[replaced + 1], id=replaced)
+        segment["program_sha256"] = checker.program_digest(segment["program"])
+        message = checker.check(forged).message
+        assert message.startswith("invalid: segment 2: "), message

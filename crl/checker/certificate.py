@@ -11,6 +11,7 @@ of the goal's dependency cone; what it claims depends on its kind:
     under negation (a larger predicate makes more negations false), so every derived predicate that a rule of the
     cone negates, with its own cone, is recomputed by `evaluate.Models`, and its listed facts must equal the
     result.
+  * "segments": shortest certificates of a chained plan, each starting where the previous one ended.
   * "shortest": the goal first follows at depth L of a state predicate S (in a plan: the number of moves). The
     certificate lists S's breadth-first layers 0..L-1; the checker recomputes every layer from the previous one
     with S's own rules and compares, checks that the goal does not follow from layers 0..L-1, and that it follows
@@ -32,7 +33,7 @@ from crl.checker.terms import Reject, render_atom, render_const, render_name, re
 
 FORMAT = "crl-certificate"
 VERSION = 1
-KINDS = ("not-derivable", "shortest")
+KINDS = ("not-derivable", "shortest", "segments")
 _COMMON = ("format", "version", "kind", "goal", "program", "program_sha256", "inputs")
 _FIELDS = {"not-derivable": _COMMON + ("model",), "shortest": _COMMON + ("state", "length", "layers")}
 
@@ -47,6 +48,7 @@ class CertificateResult:
     kind: str
     facts: int
     digest: str
+    ends: frozenset = frozenset()  # shortest: the goal facts that first follow at depth L
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,18 +64,38 @@ class Certificate:
     layers: tuple  # shortest: tuple of frozensets, layers 0..L-1
 
 
+@dataclass(frozen=True, eq=False)
+class Segments:
+    """A chained plan: shortest certificates, each segment starting where the previous one ended."""
+
+    parts: tuple  # of Certificate, each of kind "shortest"
+
+
 def is_certificate(data) -> bool:
     return isinstance(data, dict) and data.get("format") == FORMAT
 
 
-def read_certificate(data: dict) -> Certificate:
+def read_certificate(data: dict) -> Certificate | Segments:
     """A certificate from the dict `json.loads` made, validated; ProofFormatError names the JSON path at fault."""
     supported = f'this checker reads format "{FORMAT}" version {VERSION}'
     if type(data.get("version")) is not int or data["version"] != VERSION:
         raise ProofFormatError(f"version: unsupported version {data.get('version')!r} ({supported})")
     kind = data.get("kind")
     if kind not in KINDS:
-        raise ProofFormatError(f'kind: expected "not-derivable" or "shortest", got {kind!r}')
+        raise ProofFormatError(f'kind: expected "not-derivable", "shortest" or "segments", got {kind!r}')
+    if kind == "segments":
+        _fields(data, "", ("format", "version", "kind", "segments"))
+        parts = []
+        for i, part in _items(data["segments"], "segments"):
+            if not isinstance(part, dict) or part.get("format") != FORMAT or part.get("kind") != "shortest":
+                raise ProofFormatError(f'segments[{i}]: expected a certificate of kind "shortest"')
+            try:
+                parts.append(read_certificate(part))
+            except ProofFormatError as err:
+                raise ProofFormatError(f"segments[{i}].{err}") from None
+        if not parts:
+            raise ProofFormatError("segments: expected at least one segment")
+        return Segments(tuple(parts))
     _fields(data, "", _FIELDS[kind])
     goal = _fields(data["goal"], "goal", ("pred", "args"))
     program = _fields(data["program"], "program", ("rules",))
@@ -108,8 +130,10 @@ def _relations(value, path: str) -> dict:
             for pred, rows in _fields(value, path, ()).items()}
 
 
-def check_certificate(cert: Certificate) -> CertificateResult:
+def check_certificate(cert: Certificate | Segments) -> CertificateResult:
     """The verdict on a certificate `read_certificate` returned."""
+    if isinstance(cert, Segments):
+        return _segments(cert)
     digest = program_digest(cert.program)
     listed = sum(map(len, cert.model.values())) + sum(map(len, cert.layers))
     goal = render_atom(cert.goal.pred, [render_term(arg) for arg in cert.goal.args])
@@ -122,12 +146,52 @@ def check_certificate(cert: Certificate) -> CertificateResult:
             _closed(cert, world)
             claim = f"not derivable: {goal}: {listed} facts of {len(cert.model)} derived predicates closed"
         else:
-            _shortest(cert, world)
+            ends = _shortest(cert, world)
             claim = (f"shortest: {goal} first follows at depth {len(cert.layers)} of {render_name(cert.state)} "
                      f"({listed} states in layers 0..{len(cert.layers) - 1})")
     except Reject as err:
         return CertificateResult(False, f"invalid: {err}", cert.kind, listed, digest)
-    return CertificateResult(True, f"valid: {claim}, program sha256 {digest[:12]}…", cert.kind, listed, digest)
+    return CertificateResult(True, f"valid: {claim}, program sha256 {digest[:12]}…", cert.kind, listed, digest,
+                             frozenset(ends) if cert.kind == "shortest" else frozenset())
+
+
+def _segments(chain: Segments) -> CertificateResult:
+    """Each segment is shortest, and starts in a state where the previous one's goal first holds.
+
+    The segments must share the program's dynamics: the same rules apart from those of their goal predicates,
+    and the same input facts of the predicates the state predicate depends on. A later segment's input facts of
+    the state predicate are exactly one state: where the previous segment ended (the goal's arguments are read
+    as a state)."""
+    results, lengths = [], []
+    first = chain.parts[0]
+
+    def fail(k: int, message: str) -> CertificateResult:
+        listed = sum(r.facts for r in results)
+        return CertificateResult(False, f"invalid: segment {k + 1}: {message}", "segments", listed, first.program_sha256)
+
+    def dynamics(cert: Certificate) -> tuple:
+        cone = _cone(Models(cert.rules, {}).depends, cert.state) - {cert.state}
+        return ([(rule.head, rule.body) for rule in cert.rules if rule.head.pred != cert.goal.pred],
+                {p: cert.inputs.get(p) for p in cone})
+
+    for k, cert in enumerate(chain.parts):
+        result = check_certificate(cert)
+        if not result.valid:
+            return fail(k, result.message.removeprefix("invalid: "))
+        if cert.state != first.state:
+            return fail(k, f"its state predicate is {render_name(cert.state)}, not {render_name(first.state)}")
+        if dynamics(cert) != dynamics(first):
+            return fail(k, "its rules, or the input facts its states depend on, differ from the first segment's")
+        if k > 0:
+            starts = cert.inputs.get(cert.state, frozenset())
+            if len(starts) != 1 or next(iter(starts)) not in results[-1].ends:
+                return fail(k, f"it does not start in exactly one state where segment {k}'s goal first holds")
+        results.append(result)
+        lengths.append(len(cert.layers))
+    total = sum(lengths)
+    return CertificateResult(True, f"valid: segments: {len(lengths)} segments of {', '.join(map(str, lengths))} "
+                                   f"moves ({total} in all), each shortest from where the previous one ended",
+                             "segments", sum(r.facts for r in results), first.program_sha256)
 
 
 class _World:
@@ -148,14 +212,7 @@ class _World:
         self.limit = evaluate.MAX_JOIN_STEPS + 100 * (sum(map(len, cert.model.values())) + sum(map(len, cert.layers)))
 
     def cone_of(self, pred: str) -> set:
-        """`pred` and every predicate it depends on, through positive or negated atoms, transitively."""
-        cone, stack = {pred}, [pred]
-        while stack:
-            for dep in self.models.depends.get(stack.pop(), ()):
-                if dep not in cone:
-                    cone.add(dep)
-                    stack.append(dep)
-        return cone
+        return _cone(self.models.depends, pred)
 
     def derived(self, pred: str) -> bool:
         return pred in self.rules_by_head
@@ -230,7 +287,8 @@ def _closed(cert: Certificate, world: _World) -> None:
         raise Reject(f"the goal is listed: {_fact(cert.goal.pred, witness)}")
 
 
-def _shortest(cert: Certificate, world: _World) -> None:
+def _shortest(cert: Certificate, world: _World) -> set:
+    """Checks a shortest certificate; returns the goal facts that first follow at depth L."""
     state, goal = cert.state, cert.goal.pred
     if state not in world.cone or not world.derived(state):
         raise Reject(f"the state predicate {render_name(state)} is not a derived predicate of the goal's cone")
@@ -270,28 +328,36 @@ def _shortest(cert: Certificate, world: _World) -> None:
             raise Reject(f"layer {depth} is not the states first reached at depth {depth}: the certificate {which}")
         seen |= layer.tuples
         layer = Relation(derive(steps, layer) - seen)
-    if _follows(cert, world, Relation(seen), lower) is not None:
+    early = _follows(cert, world, Relation(seen), lower)
+    if early:
         raise Reject(f"the goal follows already from layers 0..{len(cert.layers) - 1}: "
-                     f"{_fact(goal, _follows(cert, world, Relation(seen), lower))}")
-    witness = _follows(cert, world, Relation(seen | layer.tuples), lower)
-    if witness is None:
+                     f"{_fact(goal, min(early, key=repr))}")
+    ends = _follows(cert, world, Relation(seen | layer.tuples), lower)
+    if not ends:
         raise Reject(f"the goal does not follow from layers 0..{len(cert.layers)} either (layer "
                      f"{len(cert.layers)} has {len(layer.tuples)} states)")
+    return ends
 
 
-def _follows(cert: Certificate, world: _World, states: Relation, lower: dict):
-    """A fact matching the goal that follows from `states` (and the exact lower model), or None."""
+def _follows(cert: Certificate, world: _World, states: Relation, lower: dict) -> set:
+    """The facts matching the goal that follow from `states` (and the exact lower model)."""
     goal = cert.goal
-    if goal.pred == cert.state:
-        return states.find(goal.args, {})
-    found = Relation(cert.inputs[goal.pred])
-    for rule in world.rules_by_head.get(goal.pred, ()):
-        for head in world.heads(rule, [states if a.pred == cert.state else lower[a.pred] for a in _positives(rule)]):
-            found.add(head)
-    for t in found.tuples:
-        if match(goal.args, t, {}) is not None:
-            return t
-    return None
+    found = set(states.tuples) if goal.pred == cert.state else set(cert.inputs[goal.pred])
+    for rule in world.rules_by_head.get(goal.pred, ()) if goal.pred != cert.state else ():
+        found.update(world.heads(rule, [states if a.pred == cert.state else lower[a.pred]
+                                        for a in _positives(rule)]))
+    return {t for t in found if match(goal.args, t, {}) is not None}
+
+
+def _cone(depends: dict, pred: str) -> set:
+    """`pred` and every predicate it depends on, through positive or negated atoms, transitively."""
+    cone, stack = {pred}, [pred]
+    while stack:
+        for dep in depends.get(stack.pop(), ()):
+            if dep not in cone:
+                cone.add(dep)
+                stack.append(dep)
+    return cone
 
 
 def _positives(rule) -> list:

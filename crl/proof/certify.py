@@ -5,6 +5,8 @@ input facts the ones of a given program?). Nothing here decides validity: `crl.c
 
 - `not_derivable(program, goal)`: the model of the goal's cone, which the checker shows closed under every rule.
 - `unsolvable(program)`: the same for a world's `plan_goal(X, Y, M)`: the reachable states, closed under every move.
+- `segments(program, conditions, ends)`: for a chained plan, one shortest certificate per segment, each from
+  where the previous segment ended.
 - `shortest(plan)`: the breadth-first layers of the states `at(X, Y, M)` before the plan's goal, read off the
   recorded provenance of the (stopped) planning model: a state's depth is one more than its `at` premise's.
 """
@@ -12,6 +14,7 @@ input facts the ones of a given program?). Nothing here decides validity: `crl.c
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 
 from crl.engine import evaluate
@@ -90,8 +93,49 @@ def shortest(plan) -> dict:
     if not plan.solvable:
         raise UsageError("an unsolvable world has no shortest plan; certify that it is unsolvable instead")
     model = plan.proof.model
-    program = model.program
-    rules = {clause.id: clause for clause in program.rules}
+    data = _header(model.program, "shortest", goal_json(goal_atom_of(PLAN_GOAL)),
+                   model.program.strata.cone(["plan_goal"]))
+    return _layers(data, _depths(model), plan.length)
+
+
+def segments(program: Program, conditions: list[str], ends: list[tuple]) -> dict:
+    """The certificate that a chained plan is shortest segment by segment: segment k reaches, from where segment
+    k - 1 ended (from the start, for the first), a state satisfying `conditions[k]` (a rule body over X, Y, M,
+    e.g. `key_bit(a, B), M band B != 0` or `goal(X, Y)`) in the fewest moves, and ends in state `ends[k]`.
+
+    Segment k's program is the world's, with the rules that start `at` replaced by input facts (the states
+    where segment k - 1 ended) and one more rule, `segment_goal(X, Y, M) :- at(X, Y, M), CONDITION.` Raises
+    UsageError when a segment does not end in a state its condition first holds in.
+    """
+    from crl.program.clauses import lower_rule
+    from crl.syntax.parse import parse_text
+
+    steps = [rule for rule in program.rules
+             if rule.head.pred != STATE or any(atom.pred == STATE for atom in rule.positives)]
+    rules = [dataclasses.replace(rule, id=i) for i, rule in enumerate(steps)]
+    starts = evaluate(program, goals=[STATE], proofs=False, stop_when=STATE).facts(STATE)
+    arities = dict(program.arities, segment_goal=(3, None))
+    out = []
+    for k, (condition, end) in enumerate(zip(conditions, ends), start=1):
+        text = f"segment_goal(X, Y, M) :- at(X, Y, M), {condition}."
+        goal_rule = lower_rule(parse_text(text, f"segment {k}").items[0], len(rules))
+        segment = Program(rules + [goal_rule], dict(program.facts, **{STATE: set(starts)}), [], arities,
+                          program.world, f"{program.source}, segment {k}")
+        model = evaluate(segment, goals=["segment_goal"], stop_when="segment_goal")
+        depths = _depths(model)
+        end = tuple(end)
+        if end not in model.facts("segment_goal"):
+            raise UsageError(f"segment {k} ends in {end}, which is not a first state where {condition} holds")
+        data = _header(segment, "shortest", goal_json(goal_atom_of("segment_goal(X, Y, M)")),
+                       segment.strata.cone(["segment_goal"]))
+        out.append(_layers(data, depths, depths[end]))
+        starts = {end}
+    return {"format": FORMAT, "version": VERSION, "kind": "segments", "segments": out}
+
+
+def _depths(model) -> dict[tuple, int]:
+    """Each `at` state's depth: 0 for an input or start state, else one more than its recorded `at` premise's."""
+    rules = {clause.id: clause for clause in model.program.rules}
     depth: dict[tuple, int] = {}
     for args in model.facts(STATE):
         stack = [args]
@@ -113,19 +157,22 @@ def shortest(plan) -> dict:
                 stack.append(previous)
                 continue
             stack.pop()
-    layers = [[] for _ in range(plan.length)]
-    for state, d in depth.items():
-        if d < plan.length:
+    return depth
+
+
+def _layers(data: dict, depths: dict, length: int) -> dict:
+    layers = [[] for _ in range(length)]
+    for state, d in depths.items():
+        if d < length:
             layers[d].append(state)
-    data = _header(program, "shortest", goal_json(_plan_goal()), program.strata.cone(["plan_goal"]))
-    data.update({"state": STATE, "length": plan.length, "layers": [_rows(layer) for layer in layers]})
+    data.update({"state": STATE, "length": length, "layers": [_rows(layer) for layer in layers]})
     return data
 
 
-def _plan_goal() -> n.Atom:
+def goal_atom_of(text: str) -> n.Atom:
     from crl.proof import goal_atom
 
-    return goal_atom(PLAN_GOAL)
+    return goal_atom(text)
 
 
 def compare_certificate(data, program: Program) -> str | None:
@@ -134,6 +181,9 @@ def compare_certificate(data, program: Program) -> str | None:
 
     if isinstance(data, (str, bytes)):
         data = json.loads(data)
+    if data.get("kind") == "segments":
+        raise UsageError("a segments certificate embeds one program per segment, derived from the world's, so it "
+                         "cannot be compared with a program", hint="check it without --program")
     problem = compare_program({"program": data["program"], "axioms": [], "extensions": {}}, program)
     if problem is not None:
         return problem.replace("the proof's", "the certificate's").replace("the proof", "the certificate")
