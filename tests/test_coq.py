@@ -101,6 +101,14 @@ def test_coqc_rejects_tampered_proofs(tmp_path):
         assert "Error" in result.stderr, (name, result.stderr)
 
 
+def test_a_negation_over_input_without_its_extension_is_not_exported():
+    data = proof_of(EXAMPLE, "sink(e)")
+    data["extensions"] = {}  # without the complete edge facts, `not edge(e, _)` would be checked against the axioms
+    assert not crl.check(data).valid
+    with pytest.raises(ExportError, match="negates edge, and the proof lacks its extension"):
+        export_coq(data)
+
+
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(strategies.programs())
 def test_coqc_accepts_the_proofs_of_generated_programs(tmp_path_factory, pair):

@@ -27,8 +27,8 @@ from dataclasses import dataclass
 
 from crl.checker import evaluate
 from crl.checker.evaluate import Models, Relation, _Plan, match
-from crl.checker.schema import (Atom, ProofFormatError, _argument, _extension, _fields, _items, _name, _natural, _rule,
-                                program_digest)
+from crl.checker.schema import (_SHA256, Atom, ProofFormatError, _argument, _extension, _fields, _items, _name,
+                                _natural, _rule, program_digest)
 from crl.checker.terms import Reject, render_atom, render_const, render_name, render_term, value
 
 FORMAT = "crl-certificate"
@@ -100,7 +100,7 @@ def read_certificate(data: dict) -> Certificate | Segments:
     goal = _fields(data["goal"], "goal", ("pred", "args"))
     program = _fields(data["program"], "program", ("rules",))
     sha = data["program_sha256"]
-    if type(sha) is not str or len(sha) != 64:
+    if type(sha) is not str or not _SHA256.fullmatch(sha):
         raise ProofFormatError("program_sha256: expected a sha256 digest (64 lowercase hex digits)")
     model, state, layers = {}, "", ()
     if kind == "not-derivable":

@@ -309,6 +309,9 @@ class _Export:
                 axioms.append(f"Axiom {name} : {self._negation(lit, {n: self._const(node.subst[n]) for n in names})}.")
                 terms.append(name)
             else:
+                if lit.pred not in self.proof.extensions:  # the data would be only the axioms: not a closed world
+                    raise ExportError(f"step {node.id} negates {lit.pred}, and the proof lacks its extension",
+                                      hint="the proof does not check; run crl check on it")
                 # `none_fits pattern D = true` when the atom has existential variables, else `mem tuple D = false`.
                 terms.append("yes" if any(isinstance(a, Var) and a.name not in names for a in lit.args) else "no")
         terms += [f"(@eq_refl (option value) (Some {self._const(node.fact.args[i])}))"
