@@ -197,6 +197,8 @@ def cmd_prove(args) -> int:
     from crl.proof import goal_atom
 
     program = _load(args.files)
+    if args.certify and not args.output:
+        raise UsageError("--certify writes a certificate, and needs -o FILE for it", hint="add -o cert.json")
     goals = [g for g in args.goal.split(";") if g.strip()]
     atoms = [goal_atom(g) for g in goals]
     model = api.evaluate(program, goals=[atom.pred for atom in atoms])
@@ -207,6 +209,9 @@ def cmd_prove(args) -> int:
     except UsageError as exc:
         if exc.code == "not_derivable":
             print(f"not derivable: {exc.message}", file=sys.stderr)
+            if args.certify:
+                write_atomic(args.output, json.dumps(api.certify_not_derivable(program, args.goal)) + "\n")
+                print(f"wrote the certificate to {args.output}", file=sys.stderr)
             return 1
         raise
     if args.format == "json" or (args.output and args.format is None):
@@ -260,12 +265,37 @@ def cmd_check(args) -> int:
     except OSError as exc:
         raise UsageError(f"cannot read {args.proof}: {exc.strerror or exc}") from None
     try:
-        result = api.check(raw, program=_load([args.program]) if args.program else None)
+        data = json.loads(raw)
+    except (ValueError, RecursionError):
+        data = None  # the checker says what is wrong with it
+    check = api.check_certificate if checker.certificate.is_certificate(data) else api.check
+    try:
+        result = check(raw, program=_load([args.program]) if args.program else None)
     except checker.ProofFormatError as exc:
         print(f"error: {args.proof}: {exc}", file=sys.stderr)
         return 2
     print(result.message)
     return 0 if result.valid else 1
+
+
+def cmd_export(args) -> int:
+    from crl import api
+    from crl import checker
+
+    try:
+        raw = Path(args.proof).read_bytes()
+    except OSError as exc:
+        raise UsageError(f"cannot read {args.proof}: {exc.strerror or exc}") from None
+    try:
+        text = api.export_coq(raw)
+    except checker.ProofFormatError as exc:
+        print(f"error: {args.proof}: {exc}", file=sys.stderr)
+        return 2
+    if args.output:
+        write_atomic(args.output, text)
+    else:
+        sys.stdout.write(text)
+    return 0
 
 
 # crl plan ---------------------------------------------------------------------------------------------------
@@ -286,6 +316,11 @@ def cmd_plan(args) -> int:
         result = api.plan(program)
     if args.output and result.solvable:
         write_atomic(args.output, json.dumps(result.proof.to_json(), indent=1, ensure_ascii=False) + "\n")
+    if args.certify and via is not None and not result.solvable:
+        print("no certificate written: a plan through subgoals that fails has none", file=sys.stderr)
+    elif args.certify:
+        certificate = api.certify_plan_via(program, args.via, via) if via else api.certify_plan(program, result)
+        write_atomic(args.certify, json.dumps(certificate) + "\n")
     if args.svg:
         pickups, openings = events(result.world, result.path) if result.solvable else ([], [])
         write_atomic(args.svg, render_svg(result.world, result.path or None, pickups, openings))
@@ -406,6 +441,8 @@ def build_parser() -> argparse.ArgumentParser:
     prove.add_argument("-o", "--output", metavar="proof.json", help="write the proof here (JSON unless --format)")
     prove.add_argument("--format", choices=["text", "json", "dot"], default=None)
     prove.add_argument("--all", action="store_true", help="prove every answer of GOAL")
+    prove.add_argument("--certify", action="store_true", help="when GOAL is not derivable, write a certificate of "
+                       "that to -o FILE (docs/proof-format.md, Certificates)")
     prove.set_defaults(handler=cmd_prove)
 
     check = sub.add_parser("check", help="verify a proof file with the independent checker",
@@ -426,7 +463,17 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--svg", metavar="FILE.svg", help="draw the map and the plan as SVG")
     plan.add_argument("--via", metavar="SUBGOALS", help="plan through ordered subgoals, e.g. "
                       "'has_key(a); at(3, 4); has_key(b)': each segment optimal from where the last one ended")
+    plan.add_argument("--certify", metavar="CERT.json", help="write a certificate that the plan is shortest (or "
+                      "that the world is unsolvable) here; with --via, that each segment is")
     plan.set_defaults(handler=cmd_plan)
+
+    export = sub.add_parser("export", help="a proof file for another proof checker (Coq)",
+                            description="Write proof.json as a Coq file: `coqc Proof.v` re-checks it with Coq's "
+                                        "kernel, and its Print Assumptions lists what it assumes.")
+    export.add_argument("target", choices=["coq"])
+    export.add_argument("proof", metavar="proof.json")
+    export.add_argument("-o", "--output", metavar="Proof.v", help="write it here (default: stdout)")
+    export.set_defaults(handler=cmd_export)
 
     compare = sub.add_parser("compare", help="the paper's experiment: the planner against Q-learning",
                              description="Run the constructive planner once and a tabular Q-learning agent over "

@@ -265,3 +265,44 @@ def test_a_chained_plan_is_certified_shortest_segment_by_segment(subgoals):
         segment["program_sha256"] = checker.program_digest(segment["program"])
         message = checker.check(forged).message
         assert message.startswith("invalid: segment 2: "), message
+
+
+def test_the_cli_writes_and_checks_certificates(tmp_path, capsys):
+    from crl import cli
+
+    source = tmp_path / "example.crl"
+    source.write_text(EXAMPLE)
+    cert = tmp_path / "cert.json"
+    assert cli.main(["prove", "path(d, a)", str(source), "--certify", "-o", str(cert)]) == 1
+    assert "not derivable" in capsys.readouterr().err
+    assert cli.main(["check", str(cert), "--program", str(source)]) == 0
+    assert capsys.readouterr().out.startswith("valid: not derivable: path(d,a): ")
+    assert cli.main(["prove", "path(d, a)", str(source), "--certify"]) == 2  # no -o for the certificate
+    capsys.readouterr()
+    for world, subgoals, verdict, code in [("paper.crl", None, "valid: shortest: ", 0),
+                                           ("unsolvable.crl", None, "valid: not derivable: plan_goal", 1),
+                                           ("paper.crl", "has_key(a); has_key(b)", "valid: segments: 3 ", 0)]:
+        args = ["plan", str(WORLDS / world), "--certify", str(cert)] + (["--via", subgoals] if subgoals else [])
+        assert cli.main(args) == code
+        capsys.readouterr()
+        assert cli.main(["check", str(cert)]) == 0
+        assert capsys.readouterr().out.startswith(verdict)
+    cert.write_text('{"format": "crl-certificate", "version": 1, "kind": "shortest"}')
+    assert cli.main(["check", str(cert)]) == 2
+    assert 'missing field "goal"' in capsys.readouterr().err
+
+
+def test_the_cli_exports_a_proof_to_coq(tmp_path, capsys):
+    from crl import cli
+
+    source = tmp_path / "example.crl"
+    source.write_text(EXAMPLE)
+    proof, coq = tmp_path / "proof.json", tmp_path / "Proof.v"
+    assert cli.main(["prove", "far(e)", str(source), "-o", str(proof)]) == 0
+    assert cli.main(["export", "coq", str(proof), "-o", str(coq)]) == 0
+    text = coq.read_text()
+    assert text.count("\nAxiom naf_") == 1 and text.rstrip().endswith("Print Assumptions goal.")
+    proof.write_text("{}")
+    capsys.readouterr()
+    assert cli.main(["export", "coq", str(proof)]) == 2
+    assert capsys.readouterr().err.startswith("error: ")
