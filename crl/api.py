@@ -500,7 +500,8 @@ def check_file(path: str | Path, program: Program | None = None) -> list:
             if not isinstance(proof, dict):
                 raise ProofFormatError(f"{path}: proofs[{i}]: expected a JSON object, a crl-proof")
     try:
-        return [check(proof, program) for proof in proofs]
+        return [(check_certificate if _checker.certificate.is_certificate(proof) else check)(proof, program)
+                for proof in proofs]
     except ProofFormatError as err:
         raise ProofFormatError(f"{path}: {err}") from None
 
@@ -558,7 +559,103 @@ def minigrid_compare(env_id: str, env_seed: int = 0, seeds: int = 3, episodes: i
     return _q.compare(env_id, env_seed, seeds, _q.QConfig(episodes=episodes)).table()
 
 
-__all__ = ["__version__", "CrlError", "Model", "ProofFormatError", "Program", "check", "evaluate", "load", "parse", "parse_query",
-           "plan", "answer", "check_file", "compare", "explain", "plan_json", "plan_svg", "plan_text", "plan_via",
-           "prove", "read_proof", "show", "write", "writing", "comparison_json", "comparison_table", "elapsed",
-           "progress_bar", "minigrid", "minigrid_compare", "LARGE_MAP", "MAX_SEEDS", "STAGES", "Answers", "Proved"]
+def certify_not_derivable(program: Program, goal: str) -> dict:
+    """A certificate (a dict, format "crl-certificate") that no fact matching `goal` follows from `program`.
+
+    Raises `UsageError` with code `derivable` when one does (prove it instead). docs/proof-format.md,
+    "Certificates", says what the checker verifies.
+    """
+    from crl.proof.certify import not_derivable
+
+    return not_derivable(program, goal)
+
+
+def certify_plan(program: Program, result=None) -> dict:
+    """A certificate for the plan of a world program (`result`, as `plan(program)` returns it, or planned now):
+    "shortest" for a plan, "not derivable" of `plan_goal(X, Y, M)` for an unsolvable world."""
+    from crl.proof.certify import shortest, unsolvable
+
+    result = plan(program) if result is None else result
+    return shortest(result) if result.solvable else unsolvable(program)
+
+
+def check_certificate(data, program: Program | None = None):
+    """`check` for a certificate; with `program`, also verify that its embedded rules and input facts are
+    `program`'s (that part uses crl's parser and compiler)."""
+    result = _checker.check(data)
+    if program is None or not result.valid:
+        return result
+    from crl.proof.certify import compare_certificate
+
+    problem = compare_certificate(data, program)
+    if problem is None:
+        return result
+    return dataclasses.replace(result, valid=False, message=f"invalid: {problem}")
+
+
+def export_coq(data) -> str:
+    """A proof (a dict, JSON text or bytes) as a Coq .v file: coqc accepts it exactly when the derivation holds,
+    and its `Print Assumptions goal` lists the negations over derived facts it assumes (docs/proof-format.md,
+    "Coq")."""
+    from crl.export import export_coq as _export_coq
+
+    return _export_coq(data)
+
+
+def certify_plan_via(program: Program, subgoals: str, result=None) -> dict:
+    """A certificate (kind "segments") that the plan through `subgoals` (as `crl plan --via` takes them) is
+    shortest segment by segment, each from where the previous one ended; `result` is its `plan_via` result, or
+    planned now. Raises `UsageError` when the world has no plan through them."""
+    from crl.planning.chain import _condition, parse_subgoals, plan_via
+    from crl.proof.certify import segments
+
+    atoms = parse_subgoals(subgoals)
+    result = plan_via(program, atoms) if result is None else result
+    if not result.plan.solvable:
+        raise UsageError(f"no plan through the subgoals to certify: {result.plan.explanation}")
+    conditions = [", ".join(map(str, _condition(atom, program))) for atom in atoms] + ["goal(X, Y)"]
+    return segments(program, conditions, [segment.end for segment in result.segments])
+
+
+__all__ = [
+    "__version__",
+    "Answers",
+    "CrlError",
+    "LARGE_MAP",
+    "MAX_SEEDS",
+    "Model",
+    "Program",
+    "ProofFormatError",
+    "Proved",
+    "STAGES",
+    "answer",
+    "certify_not_derivable",
+    "certify_plan",
+    "certify_plan_via",
+    "check",
+    "check_certificate",
+    "check_file",
+    "compare",
+    "comparison_json",
+    "comparison_table",
+    "elapsed",
+    "evaluate",
+    "explain",
+    "export_coq",
+    "load",
+    "minigrid",
+    "minigrid_compare",
+    "parse",
+    "parse_query",
+    "plan",
+    "plan_json",
+    "plan_svg",
+    "plan_text",
+    "plan_via",
+    "progress_bar",
+    "prove",
+    "read_proof",
+    "show",
+    "write",
+    "writing",
+]

@@ -69,7 +69,18 @@ def cmd_show(args) -> int:
 
 def cmd_prove(args) -> int:
     output = _output(args.output)
-    proved = api.prove(_load(args.files), args.goal, every=args.all)
+    if args.certify and not output:
+        raise UsageError("--certify writes a certificate, and needs -o FILE for it", hint="add -o cert.json")
+    if args.certify and ";" in args.goal:
+        raise UsageError("--certify certifies one goal, not a chain", hint="give one goal")
+    program = _load(args.files)
+    try:
+        proved = api.prove(program, args.goal, every=args.all)
+    except CrlError as exc:
+        if args.certify and exc.code == "not_derivable":
+            api.write(output, json.dumps(api.certify_not_derivable(program, args.goal)) + "\n")
+            print(f"wrote the certificate to {output}", file=sys.stderr)
+        raise
     text = proved.render(args.format or ("json" if output else "text"))
     api.write(output, text)
     if output:
@@ -88,8 +99,8 @@ def cmd_check(args) -> int:
 
 
 def cmd_plan(args) -> int:
-    output, svg = _output(args.output), _output(args.svg)
-    _distinct(output, svg)
+    output, svg, certify = _output(args.output), _output(args.svg), _output(args.certify)
+    _distinct(output, svg, certify)
     program = _load(args.files)
     with api.elapsed(sys.stderr, "planning"):
         if args.via is not None:
@@ -101,11 +112,22 @@ def cmd_plan(args) -> int:
         api.write(output, json.dumps(result.proof.to_json(), indent=1, ensure_ascii=False) + "\n")
     if svg:
         api.write(svg, api.plan_svg(result))
+    if certify and args.via is not None and not result.solvable:
+        print("no certificate written: a plan through subgoals that fails has none", file=sys.stderr)
+    elif certify:
+        certificate = (api.certify_plan_via(program, args.via, shown) if args.via is not None
+                       else api.certify_plan(program, result))
+        api.write(certify, json.dumps(certificate) + "\n")
     if args.format == "json":
         api.write(None, json.dumps(api.plan_json(shown), ensure_ascii=False) + "\n")
     else:
         api.write(None, api.plan_text(shown, show_map=args.map))
     return 0 if result.solvable else 1
+
+
+def cmd_export(args) -> int:
+    api.write(_output(args.output), api.export_coq(api.read_proof(args.proof)))
+    return 0
 
 
 def cmd_compare(args) -> int:
@@ -190,6 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
     prove.add_argument("--format", choices=["text", "json", "dot"], default=None)
     prove.add_argument("--all", action="store_true", help="prove every answer of GOAL (as JSON: a bundle of "
                        "proofs, which crl check reads)")
+    prove.add_argument("--certify", action="store_true", help="when GOAL is not derivable, write a certificate of "
+                       "that to -o FILE (docs/proof-format.md, Certificates)")
     prove.set_defaults(handler=cmd_prove)
 
     check = sub.add_parser("check", help="verify a proof file with the independent checker",
@@ -214,7 +238,17 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--map", action=argparse.BooleanOptionalAction, default=None,
                       help=f"print the map with the path (default: only if at most {api.LARGE_MAP} cells "
                            f"wide and tall)")
+    plan.add_argument("--certify", metavar="CERT.json", help="write a certificate that the plan is shortest (or "
+                      "that the world is unsolvable) here; with --via, that each segment is")
     plan.set_defaults(handler=cmd_plan)
+
+    export = sub.add_parser("export", help="a proof file for another proof checker (Coq)",
+                            description="Write proof.json as a Coq file: `coqc Proof.v` re-checks it with Coq's "
+                                        "kernel, and its Print Assumptions lists what it assumes.")
+    export.add_argument("target", choices=["coq"])
+    export.add_argument("proof", metavar="proof.json")
+    export.add_argument("-o", "--output", metavar="Proof.v", help="write it here (default: stdout)")
+    export.set_defaults(handler=cmd_export)
 
     compare = sub.add_parser("compare", help="the paper's experiment: the planner against Q-learning",
                              description="Run the constructive planner once and a tabular Q-learning agent over "

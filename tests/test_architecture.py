@@ -2,7 +2,8 @@
 
 errors <- syntax <- program <- engine <- proof <- planning <- api <- cli, with grid below
 program and beside planning, and output (writing files and stdout) just above errors; the
-checker imports nothing from crl but itself; the CLI reaches everything through the api.
+checker imports nothing from crl but itself; export (proof.json to Coq) reads proofs with the checker's schema
+and uses nothing of the engine; the CLI reaches everything through the api.
 """
 
 from __future__ import annotations
@@ -26,7 +27,9 @@ ALLOWED = {
     "planning": {"errors", "syntax", "program", "engine", "proof", "grid", "checker", "output"},
     "checker": set(),
     "envs": {"errors", "syntax", "program", "engine", "proof", "planning", "checker", "output"},
-    "api": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "output", "envs"},
+    "export": {"errors", "checker"},
+    "api": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "output", "envs",
+            "export"},
     "cli": {"errors", "api"},
     "__init__": {"api", "errors"},
 }
