@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from crl.errors import UsageError
+from crl.errors import EvaluationError, UsageError
 from crl.proof.encode import compare_program, program_digest, program_json, proof_json
 from dataclasses import dataclass
 
@@ -10,27 +10,41 @@ from crl.proof.extract import Node, Proof, extract, extract_into, instantiate
 from crl.syntax import nodes as n
 
 
-def goal_atom(text: str) -> n.Atom:
-    """The single atom a prove request names (constants and variables allowed)."""
+def goal_atom(goal) -> n.Atom:
+    """The single atom a prove request names (constants and variables allowed): text, or a
+    `Query` (from `crl.parse_query`) of one atom."""
     from crl.engine import parse_query
+    from crl.program import Query
 
-    query = parse_query(text, "goal")
+    if not isinstance(goal, (str, Query)):
+        raise UsageError(f"a goal is an atom as text, e.g. 'path(a, X)', or a Query; got {type(goal).__name__}")
+    query = goal if isinstance(goal, Query) else parse_query(goal, "goal")
     if len(query.body) != 1 or not isinstance(query.body[0], n.Atom):
-        raise UsageError(f"a goal is one atom, e.g. 'path(a, d)'; got {text!r}")
+        raise UsageError(f"a goal is one atom, e.g. 'path(a, d)'; got {str(query)!r}",
+                         hint="to prove each answer of a conjunction, name its head: add a rule and prove that")
     return query.body[0]
 
 
 def matching_facts(model, atom: n.Atom) -> list[tuple]:
     """The facts of the model that match a goal atom: constants (and ground expressions) must be
-    equal, a variable repeated must take one value, `_` matches anything."""
+    equal, a variable repeated must take one value, `_` matches anything.
+
+    A goal whose predicate the program never mentions, or mentions with another arity, is an
+    error (`unknown_predicate`, `arity_mismatch`), as it is in a query.
+    """
+    from crl.engine.model import check_atom
     from crl.program import arith
 
+    check_atom(model.program, atom, "goal")
     pattern: list = []
     for term in atom.args:
         if isinstance(term, n.Var):
             pattern.append(term.name)
         elif not n.variables(term):
-            pattern.append(arith.evaluate(term, {}) if not isinstance(term, n.Const) else term.value)
+            try:
+                pattern.append(arith.evaluate(term, {}))
+            except arith.ArithmeticFault as fault:
+                raise EvaluationError(f"{fault.message}, in the goal {atom}", code=fault.code) from None
         else:
             raise UsageError(f"goal argument {term} is an expression with variables; give a constant or a variable")
     rel = model.relation(atom.pred)
@@ -57,7 +71,7 @@ def matching_facts(model, atom: n.Atom) -> list[tuple]:
     return sorted(out, key=str)
 
 
-def prove(model, text: str, *, every: bool = False) -> list[Proof]:
+def prove(model, text, *, every: bool = False) -> list[Proof]:
     """Proofs of the facts matching the goal atom: the smallest one, or (every=True) all, smallest first.
 
     Raises UsageError with code `not_derivable` when nothing matches.
