@@ -186,7 +186,9 @@ def test_query_api_and_query_errors():
     assert model.query("?- e(X, c), f(X).") == [{"X": "a"}, {"X": "b"}]
     assert model.query("e(a, b)") == [{}]
     assert model.query("e(c, _)") == []
-    assert model.query("nothing(X)") == []
+    with pytest.raises(crl.CrlError) as info:
+        model.query("nothing(X)")
+    assert info.value.code == "unknown_predicate"
     with pytest.raises(crl.CrlError) as info:
         model.query("e(a)")
     assert info.value.code == "arity_mismatch"

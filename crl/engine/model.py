@@ -45,6 +45,22 @@ def parse_query(text: str, source: str = "query") -> Query:
     return Query(item.body, item.span, text.strip())
 
 
+def _in_user_text(exc: ParseError, body: str, source: str) -> ParseError:
+    """A query's parse error placed in the text the user wrote, not in the `?- ... .` wrapped around it."""
+    span = exc.span
+    if span is None or span.line != 1:
+        return exc
+    col = span.col - 3
+    if col > len(body):
+        message = "the query ends too early" + (f"; {exc.message.split('; ', 1)[1]}" if "; " in exc.message else "")
+        col = len(body) + 1
+    else:
+        message = exc.message
+    user = Source(source, body)
+    return ParseError(message, Span(user, 1, max(1, col), 1, max(2, col + 1)),
+                      hint="a query is an atom or a conjunction, e.g. 'path(a, X), X != b'")
+
+
 def user_span(span: Span | None, body: str, source: str) -> Span | None:
     """A span of the `?- body.` text a query is parsed from, moved into `body` as the user wrote it."""
     if span is None:

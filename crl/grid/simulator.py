@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from crl.errors import UsageError
 from crl.grid.world import MOVES, Cell, World
 
 REASONS = ("no_move", "edge", "wall", "blocked", "locked")
@@ -60,6 +61,8 @@ class Simulator:
     """
 
     def __init__(self, world: World):
+        if not isinstance(world, World):
+            raise UsageError(f"Simulator() needs a World (e.g. crl.load(path).world), got {type(world).__name__}")
         self.world = world
 
     def reset(self) -> State:

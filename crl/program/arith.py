@@ -15,6 +15,12 @@ import operator
 from crl.syntax import nodes as n
 
 
+MAX_DIGITS = 4300
+"""The most digits an integer may have: what a proof can carry (docs/proof-format.md; the checker
+keeps its own copy of the number in crl/checker/schema.py, and a test keeps them equal)."""
+INT_LIMIT = 10**MAX_DIGITS
+
+
 class ArithmeticFault(Exception):
     """An operator applied outside its domain; `code` names the crl error code."""
 

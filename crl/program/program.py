@@ -16,6 +16,7 @@ import sys
 from functools import cached_property
 
 from crl.errors import ProgramError, Source, Span, UsageError, WorldError
+from crl.program.arith import INT_LIMIT, MAX_DIGITS
 from crl.program.clauses import Clause, fold_fact, lower_rule
 from crl.program.strata import Strata, stratify
 from crl.syntax import nodes as n
@@ -113,32 +114,73 @@ class Program:
         return out
 
     def add_facts(self, pred: str, rows) -> None:
-        """Add input facts: each row a tuple of str (a symbol) and int; checked against the arity."""
+        """Add input facts: each row a tuple of str (a symbol) and int; checked against the arity.
+
+        Every row is checked before any is added. A value is a plain `str` that encodes as UTF-8
+        or a plain `int` of at most `MAX_DIGITS` digits: what a proof can carry (docs/proof-format.md).
+        """
         if not isinstance(pred, str) or not pred:
             raise UsageError(f"a predicate name must be a non-empty string, got {pred!r}")
-        bucket = self.facts.setdefault(pred, set())
+        if isinstance(rows, (str, bytes)) or not _iterable(rows):
+            raise UsageError(f"add_facts({pred!r}, ...) needs an iterable of rows, got {type(rows).__name__}",
+                             hint="write rows as a list of tuples, e.g. [('a', 1), ('b', 2)]")
         arity = self.arities.get(pred, (None, None))[0]
-        for row in rows:
+        checked = []
+        for i, row in enumerate(rows):
             if isinstance(row, (str, int)) and not isinstance(row, bool):
                 row = (row,)
             elif isinstance(row, (tuple, list)):
                 row = tuple(row)
             else:
-                raise UsageError(f"fact {pred}: a row is a tuple of str and int, got {row!r}",
+                raise UsageError(f"fact {pred}: rows[{i}] must be a tuple of str and int values, got {row!r}",
                                  hint="write rows as tuples, e.g. ('a', 1)")
-            for value in row:
-                if isinstance(value, bool) or not isinstance(value, (int, str)):
-                    raise UsageError(f"fact {pred}{row!r}: {value!r} is neither a symbol (str) nor an integer (int)",
-                                     hint="convert the value to str or int before adding it")
+            for j, value in enumerate(row):
+                problem = value_problem(value)
+                if problem:
+                    raise UsageError(f"fact {pred}: rows[{i}][{j}] {problem}", code="bad_value",
+                                     hint="give plain str or int values, e.g. str(x) or int(x)")
             if arity is None:
                 arity = len(row)
-                self.arities[pred] = (arity, None)
             elif len(row) != arity:
-                where = self.arities[pred][1]
-                raise ProgramError(f"fact {pred}{row!r} has {len(row)} argument{'s' * (len(row) != 1)}, but {pred} "
-                                   f"has arity {arity}"
+                where = self.arities.get(pred, (None, None))[1]
+                raise ProgramError(f"fact {pred}{row!r} (rows[{i}]) has {len(row)} argument{'s' * (len(row) != 1)}, "
+                                   f"but {pred} has arity {arity}"
                                    + (f" (as at {where})" if where else ""), code="arity_mismatch")
-            bucket.add(tuple(sys.intern(v) if isinstance(v, str) else v for v in row))
+            checked.append(tuple(sys.intern(v) if isinstance(v, str) else v for v in row))
+        if arity is not None and pred not in self.arities:
+            self.arities[pred] = (arity, None)
+        self.facts.setdefault(pred, set()).update(checked)
+
+
+def _iterable(rows) -> bool:
+    try:
+        iter(rows)
+    except TypeError:
+        return False
+    return True
+
+
+def value_problem(value) -> str:
+    """Why a value cannot be a fact's argument, or "" when it can.
+
+    >>> value_problem("a"), value_problem(10**5000)
+    ('', 'is an integer of more than 4300 digits, more than a proof can carry')
+    """
+    if type(value) is int:
+        if -INT_LIMIT < value < INT_LIMIT:
+            return ""
+        return f"is an integer of more than {MAX_DIGITS} digits, more than a proof can carry"
+    if type(value) is str:
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError as exc:
+            return f"is a string with a character UTF-8 cannot encode ({value[exc.start]!r} at index {exc.start}, " \
+                   "a lone surrogate)"
+        return ""
+    if isinstance(value, (str, int)) and not isinstance(value, bool):
+        base = "str" if isinstance(value, str) else "int"
+        return f"is a {type(value).__name__}, a subclass of {base}; give a plain {base}"
+    return f"is {value!r}, neither a symbol (str) nor an integer (int)"
 
 
 def build(items: list[n.Item], source: str = "inline") -> Program:
@@ -182,7 +224,12 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
             if item.body:
                 rules.append(lower_rule(item, len(rules)))
             else:
-                facts.setdefault(item.head.pred, set()).add(fold_fact(item))
+                row = fold_fact(item)
+                for value in row:  # (symbols come from text, which crl.parse and the loader check)
+                    if type(value) is int and (problem := value_problem(value)):
+                        raise ProgramError(f"the fact's value {problem}", item.span, code="bad_value",
+                                           hint="keep integers within the limit of docs/proof-format.md")
+                facts.setdefault(item.head.pred, set()).add(row)
         elif isinstance(item, n.Query):
             for lit in item.body:
                 if isinstance(lit, (n.Atom, n.Negation)):
