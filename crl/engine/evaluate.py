@@ -22,8 +22,10 @@ from dataclasses import dataclass, field
 from crl.engine.compile import Compiled, _never, compile_variant
 from crl.engine.model import Model
 from crl.engine.relation import Relation
-from crl.errors import UsageError
+from crl.errors import EvaluationError, UsageError
 from crl.program import Program
+from crl.program.arith import INT_LIMIT, MAX_DIGITS
+from crl.program.clauses import Clause
 from crl.syntax import nodes as n
 
 
@@ -127,12 +129,14 @@ def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], 
         stats.layers.append(layer_stats)
         once, per_delta = compile_layer(program, layer, relations, proofs, scope)
         mine = [relations[p] for p in sorted(layer.predicates) if scope is None or p in scope]
+        growing = _growing(layer.rules, {rel.name for rel in mine})
         recorded = [rel for rel in mine if rel.name in kept]
         before = sum(len(r) for r in mine)
         for compiled in once:
             compiled.run()
         iteration = 1
         changed = _advance(mine)
+        _check_sizes(growing, relations)
         for rel in recorded:
             history.setdefault(rel.name, []).append(rel.delta)
         stops_here = stop_when in layer.predicates
@@ -145,6 +149,7 @@ def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], 
                 if rel.delta:
                     compiled.run()
             changed = _advance(mine)
+            _check_sizes(growing, relations)
             for rel in recorded:
                 history.setdefault(rel.name, []).append(rel.delta)
         layer_stats.iterations = iteration
@@ -158,6 +163,56 @@ def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], 
     model.scope = frozenset(scope) if scope is not None else None
     model.history = history
     return model
+
+
+def _growing(rules, evaluated: set[str]) -> dict[str, list[Clause]]:
+    """The rules, by head, whose arithmetic can outgrow the integers a proof carries (MAX_DIGITS)
+    within a few thousand iterations: a product, a shift, or a sum or difference of two variables.
+    A constant step (`Y = X + 1`) would need 10**4300 iterations, so such rules are not checked,
+    and the planner's dynamics cost nothing here."""
+    out: dict[str, list[Clause]] = {}
+    for clause in rules:
+        if clause.head.pred in evaluated and any(_grows(term) for term in _terms(clause)):
+            out.setdefault(clause.head.pred, []).append(clause)
+    return out
+
+
+def _terms(clause: Clause):
+    yield from clause.head.args
+    for lit in clause.body:
+        if isinstance(lit, n.Comparison):
+            yield lit.left
+            yield lit.right
+
+
+def _grows(term) -> bool:
+    if isinstance(term, n.Negate):
+        return _grows(term.operand)
+    if not isinstance(term, n.Binary):
+        return False
+    if term.op in ("*", "bshl") or term.op in ("+", "-") and n.variables(term.left) and n.variables(term.right):
+        return True
+    return _grows(term.left) or _grows(term.right)
+
+
+def _check_sizes(growing: dict[str, list[Clause]], relations: dict[str, Relation]) -> None:
+    """Stop at the first derived integer of more than MAX_DIGITS digits: no proof could carry it
+    (docs/proof-format.md), so evaluation refuses it at the rule, with the fact's other arguments."""
+    for pred, clauses in growing.items():
+        delta = relations[pred].delta
+        for row in delta:
+            for value in row:
+                if type(value) is int and not -INT_LIMIT < value < INT_LIMIT:
+                    provenance = delta[row]
+                    clause = next((c for c in clauses if provenance and c.id == provenance[0]), clauses[0])
+                    shown = ", ".join(f"<an integer of more than {MAX_DIGITS} digits>"
+                                      if type(v) is int and not -INT_LIMIT < v < INT_LIMIT else n.format_value(v)
+                                      for v in row)
+                    raise EvaluationError(f"the rule derives {pred}({shown}), an integer larger than a proof can "
+                                          f"carry, in the rule {clause.text or clause}", clause.span,
+                                          code="integer_too_large",
+                                          hint=f"integers have at most {MAX_DIGITS} digits (docs/language.md); "
+                                               "bound the recursion, e.g. with a counter and X < N")
 
 
 def _advance(relations: list[Relation]) -> bool:

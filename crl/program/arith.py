@@ -19,6 +19,21 @@ MAX_DIGITS = 4300
 """The most digits an integer may have: what a proof can carry (docs/proof-format.md; the checker
 keeps its own copy of the number in crl/checker/schema.py, and a test keeps them equal)."""
 INT_LIMIT = 10**MAX_DIGITS
+MAX_DEPTH = 100
+"""The deepest an expression may nest (operators within operators): what a proof can carry."""
+
+
+def depth(term: n.Term) -> int:
+    """How many operators an expression nests, as a proof writes it.
+
+    >>> depth(n.Const(1)), depth(n.Binary("+", n.Binary("*", n.Var("X"), n.Const(2)), n.Negate(n.Var("Y"))))
+    (0, 2)
+    """
+    if isinstance(term, n.Negate):
+        return 1 + depth(term.operand)
+    if isinstance(term, n.Binary):
+        return 1 + max(depth(term.left), depth(term.right))
+    return 0
 
 
 class ArithmeticFault(Exception):

@@ -16,7 +16,8 @@ import sys
 from functools import cached_property
 
 from crl.errors import ProgramError, Source, Span, UsageError, WorldError
-from crl.program.arith import INT_LIMIT, MAX_DIGITS
+from crl.program import arith
+from crl.program.arith import INT_LIMIT, MAX_DEPTH, MAX_DIGITS
 from crl.program.clauses import Clause, fold_fact, lower_rule
 from crl.program.strata import Strata, stratify
 from crl.syntax import nodes as n
@@ -222,7 +223,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
                 elif isinstance(lit, n.Negation):
                     note_arity(lit.atom)
             if item.body:
-                rules.append(lower_rule(item, len(rules)))
+                rules.append(_shallow(lower_rule(item, len(rules))))
             else:
                 row = fold_fact(item)
                 for value in row:  # (symbols come from text, which crl.parse and the loader check)
@@ -251,6 +252,23 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
     program.items = items
     _ = program.strata  # cyclic_negation is a program error: report it when the program is built
     return program
+
+
+def _shallow(clause: Clause) -> Clause:
+    """The clause, if every expression in it nests at most MAX_DEPTH operators: a proof embeds
+    every rule, and the checker reads no deeper (docs/proof-format.md)."""
+    terms = list(clause.head.args)
+    for lit in clause.body:
+        if isinstance(lit, n.Comparison):
+            terms += [lit.left, lit.right]
+        else:
+            terms += list(lit.args if isinstance(lit, n.Atom) else lit.atom.args)
+    deepest = max((arith.depth(term) for term in terms), default=0)
+    if deepest > MAX_DEPTH:
+        raise ProgramError(f"an expression of this rule nests {deepest} operators deep; proofs carry at most "
+                           f"{MAX_DEPTH}", clause.span, code="too_complex",
+                           hint="split it into several equations, e.g. Y1 = X + X + X, Y = Y1 + Y1")
+    return clause
 
 
 def _mentioned(items: list[n.Item]) -> set[str]:

@@ -15,7 +15,9 @@ import copy
 import hashlib
 import json
 
+from crl.errors import EvaluationError
 from crl.program import Program
+from crl.program.arith import INT_LIMIT, MAX_DIGITS
 from crl.program.clauses import Clause
 from crl.syntax import nodes as n
 
@@ -108,6 +110,7 @@ def proof_json(proof) -> dict:
             nodes.append({"id": i, "fact": fact, "axiom": True})
             axioms[(node.pred, node.args)] = fact
         else:
+            _carried(node)
             nodes.append({
                 "id": i, "fact": fact, "rule": node.clause.id, "subst": dict(node.subst),
                 "premises": list(node.premises),
@@ -124,6 +127,20 @@ def proof_json(proof) -> dict:
         "extensions": _extensions(proof),
         "nodes": nodes,
     }
+
+
+def _carried(node) -> None:
+    """Refuse a step whose values a proof cannot carry: evaluation stops integers that outgrow the
+    format as they are derived (crl/engine/evaluate.py), but a rule's intermediate values, such as Y in
+    `m(Z) :- n(X), Y = X * X, Z = Y mod 7.`, are only met here."""
+    values = [*node.args, *dict(node.subst).values(), *(v for _, left, right in node.checks for v in (left, right))]
+    for value in values:
+        if type(value) is int and not -INT_LIMIT < value < INT_LIMIT:
+            clause = node.clause
+            raise EvaluationError(f"a step of the proof by the rule {clause.text or clause} holds an integer of more "
+                                  f"than {MAX_DIGITS} digits, more than a proof can carry", clause.span,
+                                  code="integer_too_large",
+                                  hint="keep intermediate values small, e.g. reduce them with mod before they grow")
 
 
 def _count(number: int, noun: str) -> str:
