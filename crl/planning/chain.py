@@ -33,7 +33,7 @@ from crl.program.clauses import Clause, lower_rule
 from crl.syntax import nodes as n
 from crl.syntax.nodes import format_fact
 
-from crl.planning.plan import Plan, read_plan, with_rules, plan, world_of
+from crl.planning.plan import Plan, check_replay, plan, read_plan, with_rules, world_of
 
 
 @dataclass(frozen=True)
@@ -58,15 +58,16 @@ class ViaPlan:
         lines = [describe(self.plan).rstrip("\n"), ""]
         start = 0
         for i, seg in enumerate(self.segments, start=1):
-            lines.append(f"segment {i}: {seg.subgoal}: steps {start + 1}-{start + seg.length} "
-                         f"({seg.length} moves), lemma [{seg.lemma}]")
+            steps = "no step: the agent is already there" if seg.length == 0 else \
+                f"step {start + 1}" if seg.length == 1 else f"steps {start + 1}-{start + seg.length}"
+            lines.append(f"segment {i}: {seg.subgoal}: {steps} ({_count(seg.length, 'move')}), lemma [{seg.lemma}]")
             start += seg.length
         extra = "" if self.optimum is None else (
             f", the unconstrained optimum is {self.optimum}" +
             (f" (+{self.plan.length - self.optimum} for the subgoals)" if self.plan.length > self.optimum else
              " (the subgoals cost nothing)"))
         count = len(self.segments) - 1
-        lines.append(f"total: {self.plan.length} moves through {count} subgoal{'s' * (count != 1)}{extra}")
+        lines.append(f"total: {_count(self.plan.length, 'move')} through {count} subgoal{'s' * (count != 1)}{extra}")
         return "\n".join(lines) + "\n"
 
 
@@ -141,6 +142,10 @@ def _segmented(program: Program, subgoals: list[n.Atom]) -> Program:
     return Program(rules, facts, [], arities, program.world, program.source)
 
 
+def _count(number: int, noun: str) -> str:
+    return f"{number} {noun}{'s' * (number != 1)}"
+
+
 def plan_via(program: Program, subgoals: list[n.Atom] | str) -> ViaPlan:
     """An optimal plan through `subgoals` in order, then to a goal, as one checkable proof."""
     if isinstance(subgoals, str):
@@ -153,9 +158,9 @@ def plan_via(program: Program, subgoals: list[n.Atom] | str) -> ViaPlan:
         model = evaluate(staged, goals=[f"subgoal_{i}"], stop_when=f"subgoal_{i}", proofs=False)
         found = sorted(model.facts(f"subgoal_{i}"))
         if not found:
+            where = "the start" if i == 1 else f"where segment {i - 1} ends"
             unsolved = Plan(with_rules(world, model), False,
-                            explanation=f"subgoal {i} ({subgoals[i - 1]}) is not reachable from where "
-                                        f"segment {i - 1} ends")
+                            explanation=f"subgoal {i} ({subgoals[i - 1]}) is not reachable from {where}")
             return ViaPlan(unsolved, [], None)
         chosen.add((i,) + found[0])
     staged.facts["chosen"] = chosen
@@ -173,6 +178,7 @@ def plan_via(program: Program, subgoals: list[n.Atom] | str) -> ViaPlan:
     from crl.grid import Simulator
 
     result.replay = Simulator(result.world).replay(result.moves)
+    check_replay(result)
     segments = _segments(proof, subgoals)
     return ViaPlan(result, segments, base.length if base.solvable else None)
 
@@ -315,4 +321,4 @@ def summarize(proof) -> str:
             parts.append(f"{first.pred} x{len(run)} ({first.fact} .. {last.fact})")
     if leaves:
         parts.append("axioms " + ", ".join(leaves))
-    return "  <-  ".join(parts) + f"\n{proof.axioms} axioms, {proof.steps} steps, height {heights[-1]}\n"
+    return "  <-  ".join(parts) + f"\n{_count(proof.axioms, 'axiom')}, {_count(proof.steps, 'step')}, height {heights[-1]}\n"

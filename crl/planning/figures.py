@@ -57,7 +57,7 @@ def learning_curve(comparison, path) -> Path:
     cumulative = [_cumulative(run.invalid) for run in runs]
     invalid = [_band([totals[i] for totals in cumulative]) for i in range(episodes)]
     planner = comparison.planner
-    label = f"Q-learning, mean of {len(runs)} seeds (band: min-max)"
+    label = f"Q-learning, mean of {len(runs)} seed{'s' * (len(runs) != 1)} (band: min-max)"
 
     figure = Figure(figsize=(12, 4.6), layout="constrained")
     left, right = figure.subplots(1, 2)
@@ -75,7 +75,7 @@ def learning_curve(comparison, path) -> Path:
         axes.set_title(title)
         axes.grid(True, which="major", alpha=0.3)
     left.axhline(planner.length, color=_PLAN, linewidth=2,
-                 label=f"constructive planner: {planner.length} moves from episode 1")
+                 label=f"constructive planner: {planner.length} move{'s' * (planner.length != 1)} from episode 1")
     left.set_yscale("log")
     left.set_ylabel("moves (log scale)")
     right.axhline(planner.invalid, color=_PLAN, linewidth=2,
@@ -89,7 +89,7 @@ def learning_curve(comparison, path) -> Path:
     left.legend(loc="center right", fontsize=8)
     right.legend(loc="lower right", bbox_to_anchor=(1.0, 0.1), fontsize=8)
     name = f" on {comparison.label}" if comparison.label else ""
-    figure.suptitle(f"Constructive planner vs Q-learning{name} (optimum {comparison.optimum} moves)")
+    figure.suptitle(f"Constructive planner vs Q-learning{name} (optimum {comparison.optimum} move{'s' * (comparison.optimum != 1)})")
     return _save(figure, Canvas, path)
 
 
@@ -135,7 +135,8 @@ def map_and_heatmap(world, plan_path: Sequence[tuple[int, int]], visits: Mapping
             left.annotate(f"open {world.doors[cell].upper()}", cell, xytext=(8, -12), textcoords="offset points",
                           fontsize=8, weight="bold", zorder=6,
                           bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": _DOOR, "alpha": 0.9})
-    left.set_title(f"constructive planner: {max(len(plan_path) - 1, 0)} moves, planned before acting")
+    moves = max(len(plan_path) - 1, 0)
+    left.set_title(f"constructive planner: {moves} move{'s' * (moves != 1)}, planned before acting")
 
     heat = [[math.nan if (x, y) in world.walls else visits.get((x, y), 0) for x in range(world.width)]
             for y in range(world.height)]

@@ -26,7 +26,7 @@ from crl.program import Program
 from crl.proof import Proof
 from crl.syntax import nodes as n
 
-from crl.planning.plan import Plan, plan_of_model, with_rules, world_of
+from crl.planning.plan import Plan, check_replay, plan_of_model, with_rules, world_of
 
 
 class Replanner:
@@ -81,6 +81,7 @@ class Replanner:
             proof = Proof(model, previous.proof.nodes)
             plan = dataclasses.replace(previous, world=world, proof=proof, steps=list(previous.steps),
                                        replay=Simulator(world).replay(previous.moves), states=model.count("at"))
+            check_replay(plan)
             plan.seconds = time.perf_counter() - started
             return plan
         # Lemmas of the previous world stay valid for every fact whose derivation is unchanged;

@@ -88,11 +88,31 @@ def plan_of_model(program: Program, model, started: float) -> Plan:
     if goals:
         result = read_model_plan(world, model, goals)
         result.replay = Simulator(world).replay(result.moves)
+        check_replay(result)
     else:
         result = Plan(world, False, explanation=explain_unsolvable(program, world))
     result.states = model.count("at")
     result.seconds = time.perf_counter() - started
     return result
+
+
+def check_replay(result: Plan) -> None:
+    """A plan is solvable only if the simulator, which knows the map but not the rules, replays it
+    from the map's start to a goal without an invalid move. When the world's own rules let the
+    agent start, move or finish where the map does not, say so rather than report a plan."""
+    replay = result.replay
+    if result.path and result.path[0] == result.world.start and replay.reached_goal and not replay.invalid:
+        return
+    if result.path and result.path[0] != result.world.start:
+        why = f"the rules start the agent at {result.path[0]}, the map at {result.world.start}"
+    elif replay.invalid:
+        index, move, reason = replay.invalid[0]
+        why = f"move {index + 1} ({move}) is invalid in the simulator ({reason})"
+    else:
+        why = f"the simulator ends at {replay.final_pos}, which is not a goal cell"
+    raise WorldError(f"the world's rules and its map disagree: {why}", code="plan_mismatch",
+                     hint="rules that derive at/reached or redefine the map's cells must keep to the map "
+                          "(docs/gridworld.md)")
 
 
 def read_model_plan(world: World, model, goals) -> Plan:
@@ -179,8 +199,11 @@ def explain_unsolvable(program: Program, world: World) -> str:
     border_doors = sorted({(letter, cell) for cell, letter in world.doors.items() if cell not in reached
                            and any((cell[0] + dx, cell[1] + dy) in reached for dx, dy in MOVES.values())},
                           key=lambda item: (item[0], item[1][1], item[1][0]))
-    region = f"the reachable region ({len(reached)} cells) holds keys {{{', '.join(held)}}}" if held else \
-        f"the reachable region ({len(reached)} cells) holds no key"
+    cells = f"{len(reached)} cell{'s' * (len(reached) != 1)}"
+    region = f"the reachable region ({cells}) holds keys {{{', '.join(held)}}}" if held else \
+        f"the reachable region ({cells}) holds no key"
+    if not world.goals:
+        return "goal not reachable: the map has no goal cell; draw a G where the agent should go"
     if not border_doors:
         return f"goal not reachable: {region}, and no door borders it: walls (or the world's rules) " \
                f"separate the start from every goal"
@@ -200,10 +223,10 @@ def describe(result: Plan) -> str:
     lines += [str(step) for step in result.steps]
     invalid = result.invalid_actions
     keys = ", ".join(result.keys) if result.keys else "none"
-    lines += ["", f"total: {result.length} moves, keys picked up: {keys}; replayed in the simulator: "
+    lines += ["", f"total: {result.length} move{'s' * (result.length != 1)}, keys picked up: {keys}; replayed in the simulator: "
               f"{invalid} invalid action{'s' * (invalid != 1)}, "
               f"{'ends on a goal' if result.replay and result.replay.reached_goal else 'DOES NOT reach a goal'}; "
-              f"proof: {result.proof.steps} steps ({format_fact(result.proof.goal.pred, result.proof.goal.args)})"]
+              f"proof: {result.proof.steps} step{'s' * (result.proof.steps != 1)} ({format_fact(result.proof.goal.pred, result.proof.goal.args)})"]
     return "\n".join(lines) + "\n"
 
 

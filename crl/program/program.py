@@ -194,6 +194,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
                          notes=(("the first grid block is here", grids[0].span),),
                          hint="keep one map per world file")
     if grids:
+        _no_clash(items)
         items = _dynamics_items() + items
         world, grid_facts = _decode_grid(grids[0], legends, _mentioned(items))
     elif legends:
@@ -254,6 +255,31 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
     return program
 
 
+def _no_clash(items: list[n.Item]) -> None:
+    """Refuse what would make a world's rules disagree with its map, and so with the simulator
+    that replays plans: a fact or rule of a predicate the map defines (a second `start`, a
+    `floor` the map does not draw), or a fact of a state the dynamics derive (`at(3, 1, 0).` would
+    start the agent where the map has no S). Rules extending the dynamics stay allowed."""
+    from crl import grid
+
+    derived = {item.head.pred for item in _dynamics_items() if isinstance(item, n.Rule)}
+    for item in items:
+        if not isinstance(item, n.Rule):
+            continue
+        pred = item.head.pred
+        if pred in grid.VOCABULARY:
+            what = "fact" if not item.body else "rule"
+            raise WorldError(f"a {what} of {pred}, which the grid defines: the map and the rules would disagree",
+                             item.head.span or item.span,
+                             hint=f"draw it in the map instead; {', '.join(grid.VOCABULARY)} come from the grid only "
+                                  "(docs/gridworld.md)")
+        if pred in derived and not item.body:
+            raise WorldError(f"a fact of {pred}, which the dynamics derive: the plan would not replay from the "
+                             "map's start", item.head.span or item.span,
+                             hint=f"{pred} follows from the map; to change where the agent may go, draw the map "
+                                  "or define blocked/no_move (docs/gridworld.md)")
+
+
 def _shallow(clause: Clause) -> Clause:
     """The clause, if every expression in it nests at most MAX_DEPTH operators: a proof embeds
     every rule, and the checker reads no deeper (docs/proof-format.md)."""
@@ -294,9 +320,15 @@ def _decode_grid(block: n.GridBlock, legends: list[n.Legend], mentioned: set[str
     from crl import grid
 
     legend: dict[str, str] = {}
+    first: dict[str, n.Legend] = {}
     for entry in legends:
         if len(entry.char) != 1:
             raise WorldError(f"a legend entry maps one character, got {entry.char!r}", entry.span)
+        if entry.char in first:
+            raise WorldError(f"the legend maps {entry.char!r} a second time (to {entry.pred})", entry.span,
+                             notes=((f"{entry.char!r} means {first[entry.char].pred} here", first[entry.char].span),),
+                             hint="a map character has one meaning; pick another character for one of them")
+        first[entry.char] = entry
         legend[entry.char] = entry.pred
     try:
         world = grid.decode(block.text, block.origin, legend)
