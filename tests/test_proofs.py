@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import crl
 from crl import checker, cli
@@ -70,6 +71,47 @@ def test_generated_proofs_check(pair):
     for proof in all_proofs(model, limit=6):
         result = crl.check(json.loads(json.dumps(proof.to_json())))
         assert result.valid, (text, proof.goal.fact, result.message)
+
+
+def _checks_or_refuses(text: str, extra=lambda model: []) -> int:
+    """Every proof of every derived fact checks, or crl refuses the program with a CrlError naming a
+    limit of the proof format: it never writes a proof its checker rejects. Returns the proofs checked."""
+    try:
+        model = crl.evaluate(crl.parse(text, "generated.crl"))
+        proofs = all_proofs(model, limit=4) + extra(model)
+        encoded = [proof.to_json() for proof in proofs]
+    except crl.CrlError as exc:
+        assert exc.code in ("too_complex", "integer_too_large"), (text, str(exc))
+        return 0
+    for proof, data in zip(proofs, encoded):
+        result = crl.check(json.loads(json.dumps(data)))
+        assert result.valid, (text, proof.goal.fact, result.message)
+    return len(proofs)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(1, 130), st.sampled_from(["+", "-", "*", "band", "bor"]), st.booleans(), st.integers(-3, 3))
+def test_long_expressions_check_or_are_refused(terms, op, grouped, seed):
+    """Expressions near the format's depth limit (100): written flat (left-nested) or parenthesized to the right."""
+    args = ["X" if i % 2 == 0 else str(seed) for i in range(terms)]
+    expression = f" {op} ".join(args) if not grouped else \
+        "".join(f"{a} {op} (" for a in args[:-1]) + args[-1] + ")" * (terms - 1)
+    checked = _checks_or_refuses(f"n(2). n(-1). m(X, Y) :- n(X), Y = {expression}.")
+    deep = terms - 1 > 100
+    assert (checked == 0) == deep, (terms, op, grouped)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(2, 10**12), st.integers(1, 450), st.sampled_from(["X * M", "X + X", "X * X"]))
+def test_growing_integers_check_or_are_refused(factor, bound, step):
+    """Derived integers around the format's 4300 digits: every proof checks, or evaluation refuses them."""
+    growth = step.replace("M", str(factor))
+    text = f"n(0, {factor}).\nn(K, Y) :- n(J, X), K = J + 1, Y = {growth}, J < {bound}.\n"
+    def last(model):  # the fact of the largest integer: the proof most likely to outgrow the format
+        k = max(k for k, _ in model.facts("n"))
+        return [_proof(model, "n", next(row for row in model.facts("n") if row[0] == k))]
+
+    _checks_or_refuses(text, last)
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
