@@ -105,7 +105,7 @@ class ChainProof:
         lines = []
         for i, seg in enumerate(self.segments, start=1):
             added = seg.node - seg.first + 1
-            reuse = f", reusing lemmas {', '.join(f'[{x}]' for x in seg.lemmas)}" if seg.lemmas else ""
+            reuse = f", reusing lemma{'s' * (len(seg.lemmas) != 1)} {', '.join(f'[{x}]' for x in seg.lemmas)}" if seg.lemmas else ""
             lines.append(f"Gamma{i - 1} |- {seg.fact}: {added} new node{'s' * (added != 1)} "
                          f"[{seg.first}..{seg.node}]{reuse}")
         return "\n".join(lines) + "\n\n" + self.proof.to_text()
