@@ -79,10 +79,12 @@ def check_atom(program: Program, atom: n.Atom, what: str = "query") -> None:
     if known is None:
         names = sorted(program.arities)
         near = [name for name in names if name.lower() == atom.pred.lower() or name.startswith(atom.pred[:3])][:5]
+        world = " (a world yields grid facts only for predicates its rules or `?-` queries name)" \
+            if program.world is not None else ""
         raise ProgramError(f"the {what} names {atom.pred}, which the program never mentions", span,
                            code="unknown_predicate",
                            hint=(f"did you mean {', '.join(near)}? " if near else "")
-                           + "a predicate is known from a fact, a rule or a `?-` query of the program")
+                           + f"a predicate is known from a fact, a rule or a `?-` query of the program{world}")
     if known[0] != atom.arity:
         raise ProgramError(f"{atom.pred} has {known[0]} argument{'s' * (known[0] != 1)}, but the {what} "
                            f"gives {atom.arity}", span, code="arity_mismatch",
