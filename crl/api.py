@@ -33,7 +33,7 @@ def parse(text: str, source: str = "inline") -> Program:
         raise UsageError(f"parse() takes a program's text (a str), got {type(text).__name__}",
                          hint="to read .crl files, use crl.load(path, ...)")
     _encodable(text, source)
-    return Program.from_text(str(text), source)
+    return Program.from_text(text, source)
 
 
 def _encodable(text: str, source: str) -> None:
@@ -98,9 +98,9 @@ def evaluate(program: Program, *, proofs: bool = True, stop_when: str | None = N
     if isinstance(goals, str):
         goals = [goals]
     if goals is not None:
-        goals = list(goals) if not isinstance(goals, (bytes, dict)) and _iterable(goals) else goals
-        if not isinstance(goals, list):
+        if isinstance(goals, (bytes, dict)) or not _iterable(goals):
             raise UsageError(f"evaluate(goals=...) is a list of predicate names, got {type(goals).__name__}")
+        goals = list(goals)
         _known(program, goals, "goals")
     return _evaluate(program, proofs=proofs, stop_when=stop_when, goals=goals, model_type=Model)
 

@@ -40,7 +40,7 @@ def parse_query(text: str, source: str = "query") -> Query:
     if len(module.items) > 1 or not isinstance(item, n.Query):
         rest = module.items[1] if isinstance(item, n.Query) else item
         raise UsageError("a query is one conjunction of literals; the text after its '.' would be ignored",
-                         user_span(rest.span, body, source),
+                         _user_span(rest.span, body, source),
                          hint="ask one query at a time, or join the literals with ',' into one conjunction")
     return Query(item.body, item.span, text.strip())
 
@@ -61,7 +61,7 @@ def _in_user_text(exc: ParseError, body: str, source: str) -> ParseError:
                       hint="a query is an atom or a conjunction, e.g. 'path(a, X), X != b'")
 
 
-def user_span(span: Span | None, body: str, source: str) -> Span | None:
+def _user_span(span: Span | None, body: str, source: str) -> Span | None:
     """A span of the `?- body.` text a query is parsed from, moved into `body` as the user wrote it."""
     if span is None:
         return None
@@ -97,7 +97,7 @@ def _shown_span(part) -> Span | None:
     span = part.span
     text = span.source.text if span is not None else ""
     if text.startswith("?- ") and text.endswith(".") and "\n" not in text:
-        return user_span(span, text[3:-1], span.source.name)
+        return _user_span(span, text[3:-1], span.source.name)
     return span
 
 
