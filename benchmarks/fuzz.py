@@ -6,7 +6,10 @@ is judged by what a user sees, never by crl's internals:
 - nothing it prints holds "Traceback" or "internal error";
 - a proof crl writes (`prove -o`, `plan -o`) is one `crl check` accepts;
 - a mutated proof that `crl check` calls valid is valid too against the untampered program
-  (`crl check --program`): tampering never forges a proof of another program.
+  (`crl check --program`), unless the mutation changed the proof's premises (its `axioms` or `extensions`, the
+  input facts it claims: the checker alone must trust those, and `--program` is what ties them to a program);
+- a mutated proof valid against the untampered program proves a goal that holds there (`crl run -q GOAL`):
+  tampering never forges a proof.
 
 Run from the repository root; it exits 1 when it finds anything, and keeps each finding's input in --out:
 
@@ -58,6 +61,7 @@ class Stats:
     exits: dict[int, int] = field(default_factory=dict)
     proofs_written: int = 0
     mutants_valid: int = 0
+    premises_refused: int = 0
 
 
 def mutate_text(text: str, rng: random.Random) -> str:
@@ -110,12 +114,15 @@ def _get(value, path):
     return value
 
 
-def mutate_proof(data: dict, rng: random.Random) -> dict:
-    """One or two structural edits of a proof: a value replaced, a key dropped, an item dropped, doubled or swapped."""
+def mutate_proof(data: dict, rng: random.Random, touched: list | None = None) -> dict:
+    """One or two structural edits of a proof: a value replaced, a key dropped, an item dropped, doubled or swapped.
+    The paths edited are appended to `touched`."""
     data = copy.deepcopy(data)
     for _ in range(rng.randint(1, 2)):
         paths = [p for p in _paths(data) if p]
         path = rng.choice(paths)
+        if touched is not None:
+            touched.append(path)
         parent, last = _get(data, path[:-1]), path[-1]
         old = parent[last]
         choice = rng.randrange(6)
@@ -137,6 +144,12 @@ def mutate_proof(data: dict, rng: random.Random) -> dict:
     return data
 
 
+def _atom(fact: dict) -> str:
+    """A proof's fact as crl text: symbols double-quoted, so any symbol reads back as itself."""
+    args = ", ".join(str(a) if type(a) is int else json.dumps(a) for a in fact["args"])
+    return f"{fact['pred']}({args})" if fact["args"] else fact["pred"]
+
+
 class Fuzzer:
     def __init__(self, files: list[Path], work: Path, timeout: float, rng: random.Random):
         self.files = files
@@ -147,8 +160,9 @@ class Fuzzer:
         self.findings: list[Finding] = []
         self.proofs: list[tuple[Path, dict]] = []  # (the untampered program, a proof crl wrote for it)
 
-    def crl(self, args: list[str], inputs: dict[str, str]) -> tuple[int, str] | None:
-        """Run `crl ARGS` in a fresh process; judge its exit code and output; None if it was a finding."""
+    def crl(self, args: list[str], inputs: dict[str, str]) -> tuple[int, str, str] | None:
+        """Run `crl ARGS` in a fresh process and judge its exit code and output: (exit code, everything it
+        printed, its stdout), or None if the run was a finding."""
         command = CRL + args
         self.stats.runs += 1
         try:
@@ -165,7 +179,7 @@ class Fuzzer:
             if bad in output:
                 self.findings.append(Finding(bad.lower(), args, output[-2000:], inputs))
                 return None
-        return done.returncode, output
+        return done.returncode, output, done.stdout.decode("utf-8", "replace")
 
     def goal_of(self, text: str) -> str:
         """A goal with variables for some rule head of the program (a world's plan_goal is planned instead)."""
@@ -220,22 +234,36 @@ class Fuzzer:
     def proof_case(self) -> None:
         program, data = self.rng.choice(self.proofs)
         path = self.work / "tampered.json"
+        touched: list[tuple] = []
         if self.rng.randrange(5) == 0:
             raw = json.dumps(data)
             at = self.rng.randrange(len(raw))
             path.write_text(raw[:at] + self.rng.choice(['"', "}", "]", ",", "1e9", "-", "\\u", ""]) + raw[at + 1:])
+            touched.append(("raw",))
         else:
-            path.write_text(json.dumps(mutate_proof(data, self.rng)))
+            path.write_text(json.dumps(mutate_proof(data, self.rng, touched)))
         inputs = {"tampered.json": path.read_text(), program.name: program.read_text()}
         result = self.crl(["check", path.name], inputs)
         if result is None or result[0] != 0:
             return
         self.stats.mutants_valid += 1
         against = self.crl(["check", path.name, "--program", program.name], inputs)
-        if against is not None and against[0] != 0:
+        if against is None:
+            return
+        if against[0] != 0:
+            if all(p[0] in ("axioms", "extensions") for p in touched):
+                self.stats.premises_refused += 1
+            else:
+                self.findings.append(Finding("forged", ["check", path.name, "--program", program.name],
+                                             f"a tampered proof (edited at {touched}) checks alone but not against "
+                                             f"its untampered program: {against[1][-1000:]}", inputs))
+            return
+        goal = _atom(json.loads(path.read_text())["goal"])
+        holds = self.crl(["run", program.name, "-q", goal, "--format", "json"], inputs)
+        if holds is not None and (holds[0] != 0 or json.loads(holds[2])["queries"][0]["answers"] is not True):
             self.findings.append(Finding("forged", ["check", path.name, "--program", program.name],
-                                         "a tampered proof checks alone but not against its untampered program: "
-                                         + against[1][-1000:], inputs))
+                                         f"a tampered proof checks against its program, but its goal {goal} does not "
+                                         "hold there", inputs))
 
     def run(self, iterations: int) -> None:
         self.seed_proofs()
@@ -250,7 +278,8 @@ def report(fuzzer: Fuzzer, out: Path | None, seconds: float) -> str:
     stats = fuzzer.stats
     exits = ", ".join(f"{code}: {count}" for code, count in sorted(stats.exits.items()))
     lines = [f"{stats.runs} crl runs in {seconds:.1f} s (exit codes {exits}); {stats.proofs_written} proofs written "
-             f"and checked; {stats.mutants_valid} tampered proofs still valid, each checked against its program",
+             f"and checked; {stats.mutants_valid} tampered proofs valid alone, each checked against its program "
+             f"({stats.premises_refused} refused there for claiming other input facts)",
              f"{len(fuzzer.findings)} finding{'s' * (len(fuzzer.findings) != 1)}"]
     for i, finding in enumerate(fuzzer.findings):
         lines.append(f"[{i}] {finding.kind}: crl {' '.join(finding.command)}\n    {finding.detail.strip()[:500]}")

@@ -45,3 +45,11 @@ def test_mutations_are_seeded_and_change_their_input():
     proof = {"a": [1, 2, {"b": "c"}], "d": 4}
     mutants = [fuzz.mutate_proof(proof, random.Random(s)) for s in range(20)]
     assert proof == {"a": [1, 2, {"b": "c"}], "d": 4} and sum(m != proof for m in mutants) >= 18
+    touched: list = []
+    fuzz.mutate_proof(proof, random.Random(0), touched)
+    assert touched and all(path and path[0] in proof for path in touched)
+
+
+def test_a_proofs_goal_reads_back_as_crl_text():
+    assert fuzz._atom({"pred": "p", "args": ["New York", -3, "a"]}) == 'p("New York", -3, "a")'
+    assert fuzz._atom({"pred": "done", "args": []}) == "done"
