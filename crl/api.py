@@ -121,7 +121,7 @@ def _known(program: Program, names: list, option: str) -> None:
             raise UsageError(f"evaluate({option}=...) is {wanted}, got {name!r}")
         if name not in program.arities:
             known = sorted(program.arities)
-            raise ProgramError(f"the program never mentions {name}, so it cannot be evaluated ({option})",
+            raise ProgramError(f"the program never mentions {name}",
                                code="unknown_predicate",
                                hint=f"the program's predicates: {', '.join(known[:12])}{', ...' * (len(known) > 12)}")
 
