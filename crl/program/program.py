@@ -16,6 +16,8 @@ import sys
 from functools import cached_property
 
 from crl.errors import ProgramError, Source, Span, UsageError, WorldError
+from crl.program import arith
+from crl.program.arith import INT_LIMIT, MAX_DEPTH, MAX_DIGITS
 from crl.program.clauses import Clause, fold_fact, lower_rule
 from crl.program.strata import Strata, stratify
 from crl.syntax import nodes as n
@@ -113,32 +115,73 @@ class Program:
         return out
 
     def add_facts(self, pred: str, rows) -> None:
-        """Add input facts: each row a tuple of str (a symbol) and int; checked against the arity."""
+        """Add input facts: each row a tuple of str (a symbol) and int; checked against the arity.
+
+        Every row is checked before any is added. A value is a plain `str` that encodes as UTF-8
+        or a plain `int` of at most `MAX_DIGITS` digits: what a proof can carry (docs/proof-format.md).
+        """
         if not isinstance(pred, str) or not pred:
             raise UsageError(f"a predicate name must be a non-empty string, got {pred!r}")
-        bucket = self.facts.setdefault(pred, set())
+        if isinstance(rows, (str, bytes)) or not _iterable(rows):
+            raise UsageError(f"add_facts({pred!r}, ...) needs an iterable of rows, got {type(rows).__name__}",
+                             hint="write rows as a list of tuples, e.g. [('a', 1), ('b', 2)]")
         arity = self.arities.get(pred, (None, None))[0]
-        for row in rows:
+        checked = []
+        for i, row in enumerate(rows):
             if isinstance(row, (str, int)) and not isinstance(row, bool):
                 row = (row,)
             elif isinstance(row, (tuple, list)):
                 row = tuple(row)
             else:
-                raise UsageError(f"fact {pred}: a row is a tuple of str and int, got {row!r}",
+                raise UsageError(f"fact {pred}: rows[{i}] must be a tuple of str and int values, got {row!r}",
                                  hint="write rows as tuples, e.g. ('a', 1)")
-            for value in row:
-                if isinstance(value, bool) or not isinstance(value, (int, str)):
-                    raise UsageError(f"fact {pred}{row!r}: {value!r} is neither a symbol (str) nor an integer (int)",
-                                     hint="convert the value to str or int before adding it")
+            for j, value in enumerate(row):
+                problem = value_problem(value)
+                if problem:
+                    raise UsageError(f"fact {pred}: rows[{i}][{j}] {problem}", code="bad_value",
+                                     hint="give plain str or int values, e.g. str(x) or int(x)")
             if arity is None:
                 arity = len(row)
-                self.arities[pred] = (arity, None)
             elif len(row) != arity:
-                where = self.arities[pred][1]
-                raise ProgramError(f"fact {pred}{row!r} has {len(row)} argument{'s' * (len(row) != 1)}, but {pred} "
-                                   f"has arity {arity}"
+                where = self.arities.get(pred, (None, None))[1]
+                raise ProgramError(f"fact {pred}{row!r} (rows[{i}]) has {len(row)} argument{'s' * (len(row) != 1)}, "
+                                   f"but {pred} has arity {arity}"
                                    + (f" (as at {where})" if where else ""), code="arity_mismatch")
-            bucket.add(tuple(sys.intern(v) if isinstance(v, str) else v for v in row))
+            checked.append(tuple(sys.intern(v) if isinstance(v, str) else v for v in row))
+        if arity is not None and pred not in self.arities:
+            self.arities[pred] = (arity, None)
+        self.facts.setdefault(pred, set()).update(checked)
+
+
+def _iterable(rows) -> bool:
+    try:
+        iter(rows)
+    except TypeError:
+        return False
+    return True
+
+
+def value_problem(value) -> str:
+    """Why a value cannot be a fact's argument, or "" when it can.
+
+    >>> value_problem("a"), value_problem(10**5000)
+    ('', 'is an integer of more than 4300 digits, more than a proof can carry')
+    """
+    if type(value) is int:
+        if -INT_LIMIT < value < INT_LIMIT:
+            return ""
+        return f"is an integer of more than {MAX_DIGITS} digits, more than a proof can carry"
+    if type(value) is str:
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError as exc:
+            return f"is a string with a character UTF-8 cannot encode ({value[exc.start]!r} at index {exc.start}, " \
+                   "a lone surrogate)"
+        return ""
+    if isinstance(value, (str, int)) and not isinstance(value, bool):
+        base = "str" if isinstance(value, str) else "int"
+        return f"is a {type(value).__name__}, a subclass of {base}; give a plain {base}"
+    return f"is {value!r}, neither a symbol (str) nor an integer (int)"
 
 
 def build(items: list[n.Item], source: str = "inline") -> Program:
@@ -151,6 +194,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
                          notes=(("the first grid block is here", grids[0].span),),
                          hint="keep one map per world file")
     if grids:
+        _no_clash(items)
         items = _dynamics_items() + items
         world, grid_facts = _decode_grid(grids[0], legends, _mentioned(items))
     elif legends:
@@ -180,9 +224,14 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
                 elif isinstance(lit, n.Negation):
                     note_arity(lit.atom)
             if item.body:
-                rules.append(lower_rule(item, len(rules)))
+                rules.append(_shallow(lower_rule(item, len(rules))))
             else:
-                facts.setdefault(item.head.pred, set()).add(fold_fact(item))
+                row = fold_fact(item)
+                for value in row:  # (symbols come from text, which crl.parse and the loader check)
+                    if type(value) is int and (problem := value_problem(value)):
+                        raise ProgramError(f"the fact's value {problem}", item.span, code="bad_value",
+                                           hint="keep integers within the limit of docs/proof-format.md")
+                facts.setdefault(item.head.pred, set()).add(row)
         elif isinstance(item, n.Query):
             for lit in item.body:
                 if isinstance(lit, (n.Atom, n.Negation)):
@@ -204,6 +253,48 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
     program.items = items
     _ = program.strata  # cyclic_negation is a program error: report it when the program is built
     return program
+
+
+def _no_clash(items: list[n.Item]) -> None:
+    """Refuse what would make a world's rules disagree with its map, and so with the simulator
+    that replays plans: a fact or rule of a predicate the map defines (a second `start`, a
+    `floor` the map does not draw), or a fact of a state the dynamics derive (`at(3, 1, 0).` would
+    start the agent where the map has no S). Rules extending the dynamics stay allowed."""
+    from crl import grid
+
+    derived = {item.head.pred for item in _dynamics_items() if isinstance(item, n.Rule)}
+    for item in items:
+        if not isinstance(item, n.Rule):
+            continue
+        pred = item.head.pred
+        if pred in grid.VOCABULARY:
+            what = "fact" if not item.body else "rule"
+            raise WorldError(f"a {what} of {pred}, which the grid defines: the map and the rules would disagree",
+                             item.head.span or item.span,
+                             hint=f"draw it in the map instead; {', '.join(grid.VOCABULARY)} come from the grid only "
+                                  "(docs/gridworld.md)")
+        if pred in derived and not item.body:
+            raise WorldError(f"a fact of {pred}, which the dynamics derive: the plan would not replay from the "
+                             "map's start", item.head.span or item.span,
+                             hint=f"{pred} follows from the map; to change where the agent may go, draw the map "
+                                  "or define blocked/no_move (docs/gridworld.md)")
+
+
+def _shallow(clause: Clause) -> Clause:
+    """The clause, if every expression in it nests at most MAX_DEPTH operators: a proof embeds
+    every rule, and the checker reads no deeper (docs/proof-format.md)."""
+    terms = list(clause.head.args)
+    for lit in clause.body:
+        if isinstance(lit, n.Comparison):
+            terms += [lit.left, lit.right]
+        else:
+            terms += list(lit.args if isinstance(lit, n.Atom) else lit.atom.args)
+    deepest = max((arith.depth(term) for term in terms), default=0)
+    if deepest > MAX_DEPTH:
+        raise ProgramError(f"an expression of this rule nests {deepest} operators deep; proofs carry at most "
+                           f"{MAX_DEPTH}", clause.span, code="too_complex",
+                           hint="split it into several equations, e.g. Y1 = X + X + X, Y = Y1 + Y1")
+    return clause
 
 
 def _mentioned(items: list[n.Item]) -> set[str]:
@@ -229,9 +320,15 @@ def _decode_grid(block: n.GridBlock, legends: list[n.Legend], mentioned: set[str
     from crl import grid
 
     legend: dict[str, str] = {}
+    first: dict[str, n.Legend] = {}
     for entry in legends:
         if len(entry.char) != 1:
             raise WorldError(f"a legend entry maps one character, got {entry.char!r}", entry.span)
+        if entry.char in first:
+            raise WorldError(f"the legend maps {entry.char!r} a second time (to {entry.pred})", entry.span,
+                             notes=((f"{entry.char!r} means {first[entry.char].pred} here", first[entry.char].span),),
+                             hint="a map character has one meaning; pick another character for one of them")
+        first[entry.char] = entry
         legend[entry.char] = entry.pred
     try:
         world = grid.decode(block.text, block.origin, legend)
