@@ -26,6 +26,7 @@ from crl import checker as _checker
 from crl.engine import Model as _EngineModel
 from crl.engine import evaluate as _evaluate
 from crl.engine import parse_query
+from crl.engine.model import check_atom
 from crl.checker import ProofFormatError
 from crl.errors import CrlError, ProgramError, UsageError
 from crl.output import write, writing
@@ -273,6 +274,8 @@ def answer(program: Program, queries=None, *, every: bool = False, proofs: bool 
     relation) is listed too; otherwise only what the queries depend on is evaluated.
     """
     asked = [parse_query(q, "--query") for q in queries] if queries else list(program.queries)
+    for atom in (atom for q in asked for atom in q.atoms()):
+        check_atom(program, atom)  # before evaluating: a typo is an error at its position, not "no answer"
     listed = every or not asked
     goals = None if listed else {atom.pred for q in asked for atom in q.atoms()}
     model = evaluate(program, proofs=proofs, goals=goals)
@@ -391,7 +394,7 @@ class Proved:
         if self.chain is not None:
             return self.chain.to_text().split("\n\n")[0]
         first = self.proofs[0]
-        more = f" (+{len(self.proofs) - 1} more answers)" if len(self.proofs) > 1 else ""
+        more = f" (+{_count(len(self.proofs) - 1, 'more answer')})" if len(self.proofs) > 1 else ""
         return f"proved {first.goal.fact}: {_count(first.steps, 'step')}, {_count(first.axioms, 'axiom')}{more}"
 
 
@@ -408,6 +411,8 @@ def prove(program: Program, goals: str, *, every: bool = False) -> Proved:
     if not texts:
         raise UsageError("no goal given", hint="name an atom, e.g. 'path(a, d)'")
     atoms = [goal_atom(g) for g in texts]
+    for atom in atoms:
+        check_atom(program, atom, "goal")
     if every and len(texts) > 1:
         raise UsageError("--all proves every answer of one goal, not of a chain of goals",
                          hint="drop --all, or name one goal")
