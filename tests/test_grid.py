@@ -165,7 +165,7 @@ def test_the_fact_vocabulary_of_a_small_map():
                  ("door", ("b", 1, 1)), ("key_bit", ("a", 1)), ("key_bit", ("b", 2)), ("lava", (0, 2))}
     assert got == expected
     assert len(facts(w)) == len(expected)
-    assert {pred for pred, _, _ in facts(w)} == set(VOCABULARY) | {"lava"}
+    assert {pred for pred, _, _ in facts(w)} == set(VOCABULARY) - {"agent"} | {"lava"}
 
 
 def test_key_bits_follow_the_alphabetical_order_of_key_and_door_letters():
@@ -192,7 +192,7 @@ def test_a_world_built_by_hand_draws_itself():
     w = World(3, 2, frozenset({(1, 1)}), (0, 0), frozenset({(2, 1)}), keys={(1, 0): "a"},
               doors={(0, 1): "a"}, legend={(2, 0): "lava"}, symbols={"~": "lava"})
     assert w.drawing == ("Sa~", "A#G")
-    assert {pred for pred, _, _ in facts(w)} == set(VOCABULARY) | {"lava"}
+    assert {pred for pred, _, _ in facts(w)} == set(VOCABULARY) - {"agent"} | {"lava"}
 
 
 # --- pictures ---------------------------------------------------------------------------------

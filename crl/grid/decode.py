@@ -24,8 +24,9 @@ from crl.grid.world import Cell, World
 RESERVED = "#.SG"
 """Characters with a fixed meaning besides the letters: wall, floor, start, goal."""
 
-VOCABULARY = ("size", "cell", "wall", "floor", "start", "goal", "key", "door", "key_bit")
-"""The predicates the decoder emits besides legend predicates, in the order it emits them."""
+VOCABULARY = ("size", "cell", "wall", "floor", "start", "goal", "key", "door", "key_bit", "agent")
+"""The predicates the decoder emits besides legend predicates, in the order it emits them
+(`start` for a single-agent world, `agent(A, X, Y)` for each agent of a world with agents)."""
 
 _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 
@@ -62,7 +63,7 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None) -> Wor
         line, col = line_col(i)
         return Span(source, line, col + x, line, col + x + 1)
 
-    meaningful = re.compile("[^#.A-Za-z" + re.escape("".join(legend)) + "]")
+    meaningful = re.compile("[^#.A-Za-z1-9" + re.escape("".join(legend)) + "]")
     special = re.compile("[^#.]")
     rows = lines[first:last]
     width = max(len(row) for row in rows)
@@ -75,6 +76,7 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None) -> Wor
     spans: dict[Cell, Span] = {}
     row_spans: list[Span] = []
     start: Cell | None = None
+    agents: dict[int, Cell] = {}
     with _bulk():
         for y, row in enumerate(rows):
             i = first + y
@@ -99,17 +101,28 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None) -> Wor
                     start = cell
                 elif c == "G":
                     goals.append(cell)
+                elif c.isdigit():
+                    if int(c) in agents:
+                        raise WorldError(f"the map has two starts of agent {c}", spans[cell],
+                                         hint="each digit 1-9 marks one agent's start",
+                                         notes=((f"agent {c} first starts here", spans[agents[int(c)]]),))
+                    agents[int(c)] = cell
                 elif c.islower():
                     keys[cell] = c
                 else:
                     doors[cell] = c.lower()
+    if agents and start is not None:
+        raise WorldError("the map has both a start `S` and agents", spans[start],
+                         hint="draw one start `S` for a single agent, or digits 1-9 for several (docs/agents.md)")
+    if agents:
+        start = agents[min(agents)]
     if start is None:
         raise WorldError("the map has no start `S`", origin,
                          hint="put one `S` where the agent starts")
     drawing = tuple(row.ljust(width, "#") for row in rows)
     return World(width=width, height=height, walls=frozenset(walls), start=start,
                  goals=frozenset(goals), keys=keys, doors=doors, legend=cells_legend,
-                 symbols=legend, spans=spans, rows=tuple(row_spans), drawing=drawing)
+                 symbols=legend, spans=spans, rows=tuple(row_spans), drawing=drawing, agents=agents)
 
 
 def _check_legend(legend: dict[str, str], origin: Span) -> None:
@@ -161,7 +174,7 @@ def facts(world: World, preds: Iterable[str] | None = None) -> list[tuple[str, t
     per_cell = [pred for pred in ("cell", "wall", "floor") if pred in wanted]
     if per_cell:
         out.extend(_cell_facts(world, per_cell, row_span))
-    if "start" in wanted:
+    if "start" in wanted and not world.agents:
         out.append(("start", world.start, spans(world.start)))
     if "goal" in wanted:
         out.extend(("goal", g, spans(g)) for g in sorted(world.goals, key=_row_major))
@@ -174,6 +187,8 @@ def facts(world: World, preds: Iterable[str] | None = None) -> list[tuple[str, t
         for cell, letter in sorted([*world.keys.items(), *world.doors.items()], key=_item_order):
             first.setdefault(letter, spans(cell))
         out.extend(("key_bit", (k, b), first.get(k)) for k, b in world.key_bits().items())
+    if "agent" in wanted:
+        out.extend(("agent", (a, *cell), spans(cell)) for a, cell in sorted(world.agents.items()))
     legend_cells = sorted(world.legend.items(), key=_item_order)
     for pred in sorted(set(world.legend.values())):
         if pred in wanted:

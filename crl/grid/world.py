@@ -37,7 +37,8 @@ class World:
     `spans` holds the span of every start, goal, key, door and legend cell; `rows` holds
     the span of each map line, used for the facts of ordinary cells. `drawing` is the map
     as text, one string of `width` characters per row; it is drawn from the other fields
-    when not given.
+    when not given. `agents` maps each agent's number (a map digit `1`-`9`) to its start;
+    a world with agents has no `S`, and `start` is then the lowest numbered agent's start.
 
     >>> w = World(3, 1, frozenset(), (0, 0), frozenset({(2, 0)}))
     >>> w.is_cell((1, 0)), w.is_cell((3, 0)), w.drawing
@@ -58,6 +59,7 @@ class World:
     spans: Mapping[Cell, Span] = field(default_factory=dict)
     rows: tuple[Span, ...] = ()
     drawing: tuple[str, ...] = ()
+    agents: Mapping[int, Cell] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not self.drawing:
@@ -76,7 +78,10 @@ class World:
             grid[y][x] = letter
         for (x, y), letter in self.doors.items():
             grid[y][x] = letter.upper()
-        grid[self.start[1]][self.start[0]] = "S"
+        if not self.agents:
+            grid[self.start[1]][self.start[0]] = "S"
+        for number, (x, y) in self.agents.items():
+            grid[y][x] = str(number)
         return tuple("".join(row) for row in grid)
 
     def is_cell(self, cell: Cell) -> bool:
