@@ -101,15 +101,14 @@ def _step_rule(n: int, costs: bool, tell: tuple[int, int] | None) -> str:
     body.append(f"H = {held}")
     heads: dict[int, list[str]] = {}
     opened = ["O"]
+    if sender:
+        body += [f"in_range(X{sender}, Y{sender}, X{receiver}, Y{receiver})", "code_bit(_, B)",
+                 f"K{sender} band B = B", f"K{receiver} band B = 0"]
+        if costs:
+            body.append(f"agent_move({sender}, X{sender}, Y{sender}, 0, X{sender}, Y{sender}, F{sender}n)")
+        heads[sender] = [f"X{sender}", f"Y{sender}", f"M{sender}", f"K{sender}"] + ([f"F{sender}n"] if costs else [])
     for i in range(1, n + 1):
         if i == sender:
-            body.append(f"in_range(X{i}, Y{i}, X{receiver}, Y{receiver})")
-            body.append("code_bit(_, B)")
-            body.append(f"K{i} band B = B")
-            body.append(f"K{receiver} band B = 0")
-            if costs:
-                body.append(f"agent_move({i}, X{i}, Y{i}, 0, X{i}, Y{i}, F{i}n)")
-            heads[i] = [f"X{i}", f"Y{i}", f"M{i}", f"K{i}"] + ([f"F{i}n"] if costs else [])
             continue
         if costs:
             body.append(f"agent_move({i}, X{i}, Y{i}, F{i}, X{i}n, Y{i}n, F{i}n)")
@@ -132,7 +131,7 @@ def _step_rule(n: int, costs: bool, tell: tuple[int, int] | None) -> str:
     body.append(f"On = {' bor '.join(opened)}")
     head = [v for i in range(1, n + 1) for v in heads[i]] + ["On"]
     if costs:
-        body.append(f"Cn = C + {n} - " + " - ".join(f"F{i}" if i != sender else "0" for i in range(1, n + 1)))
+        body.append(f"Cn = C + {n} - " + " - ".join(f"F{i}" for i in range(1, n + 1) if i != sender))
         body.append("cost_bound(Bound)")
         body.append("Cn <= Bound")
         head.append("Cn")
