@@ -167,13 +167,15 @@ def joint_rules(n: int, costs: bool) -> str:
 
 
 @functools.cache
-def _agents_items() -> tuple:
+def agents_items() -> tuple:
+    """The parsed per-agent relations of crl/grid/agents.crl (parsed once per process)."""
     text = resources.files("crl.grid").joinpath("agents.crl").read_text(encoding="utf-8")
     return parse_text(text, Source(AGENTS_NAME, text)).items
 
 
 @functools.cache
-def _joint_items(n: int, costs: bool) -> tuple:
+def joint_items(n: int, costs: bool) -> tuple:
+    """The parsed joint-step rules of a team of `n` agents (see `joint_rules`)."""
     text = joint_rules(n, costs)
     return parse_text(text, Source(f"<joint steps of {n} agents{' with costs' if costs else ''}>", text)).items
 
@@ -183,7 +185,7 @@ def team_program(program: Program, costs: bool, bound: int = 0) -> Program:
     world = team_world(program)
     if program.items is None:
         raise UsageError("the program was not built from parsed items; load it with crl.load or crl.parse")
-    items = list(program.items) + list(_agents_items()) + list(_joint_items(len(world.agents), costs))
+    items = list(program.items) + list(agents_items()) + list(joint_items(len(world.agents), costs))
     team = build(items, program.source)
     team.world = program.world
     if costs:
