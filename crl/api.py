@@ -98,3 +98,11 @@ def plan(program: Program):
 
 
 __all__ = ["CrlError", "Model", "Program", "check", "evaluate", "load", "parse", "parse_query", "plan"]
+
+
+def plan_agents(program: Program):
+    """The joint plan of a world with agents (digits 1-9 in its map): least makespan, then least
+    sum of costs, every step justified by its proof (docs/agents.md)."""
+    from crl.planning.agents import plan_agents as _plan_agents
+
+    return _plan_agents(program)

@@ -259,3 +259,12 @@ def test_digits_are_agents_and_a_world_has_either_s_or_agents():
 def test_team_world_errors(text, message):
     with pytest.raises(WorldError, match=message):
         plan_agents(crl.parse(text, "w.crl"))
+
+
+def test_the_agents_document_examples(monkeypatch):
+    import doctest
+
+    root = WORLDS.parents[1]
+    monkeypatch.chdir(root)
+    result = doctest.testfile(str(root / "docs" / "agents.md"), module_relative=False, optionflags=doctest.ELLIPSIS)
+    assert result.failed == 0 and result.attempted >= 8
