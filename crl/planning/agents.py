@@ -11,7 +11,8 @@ that derives the team's goal gives the minimal makespan. Two searches, both by t
 1. `js(X1, Y1, M1, K1, ..., O)`: whether the agents can all stand on their goals, and the
    least makespan T; it terminates on every world (finitely many joint states).
 2. the same states with, per agent, a flag F (done: on its goal for good, only waiting) and
-   the cost C so far (one per agent not done per step), bounded by n * T: the goal
+   the cost C so far (one per agent not done per step), bounded by the sum of costs of the
+   first search's plan (which has makespan T, so a plan within the bound exists): the goal
    `team_goal(C)` is first derived at makespan T, and the least C among those is the least
    sum of costs of a plan of makespan T. Its proof is the plan.
 Each joint step's rule checks, as comparisons the checker replays, that no two agents end
@@ -133,7 +134,8 @@ def _step_rule(n: int, costs: bool, tell: tuple[int, int] | None) -> str:
     if costs:
         body.append(f"Cn = C + {n} - " + " - ".join(f"F{i}" for i in range(1, n + 1) if i != sender))
         body.append("cost_bound(Bound)")
-        body.append("Cn <= Bound")
+        # Every agent not done after the step costs at least one more step.
+        body.append(f"Cn + {n} - " + " - ".join(f"F{i}n" for i in range(1, n + 1)) + " <= Bound")
         head.append("Cn")
     return f"js({', '.join(head)}) :- {', '.join(body)}."
 
@@ -231,7 +233,7 @@ def plan_agents(program: Program) -> TeamPlan:
         result.states = reach.count("js")
         result.seconds = time.perf_counter() - started
         return result
-    bound = n * (len(_chain(extract(reach, "team_goal", ()))) - 1)
+    bound = sum_of_costs(extract(reach, "team_goal", ()), n)
     team = team_program(program, True, bound)
     model = evaluate(team, goals=["team_goal"], stop_when="team_goal")
     costs = sorted(model.facts("team_goal"))
@@ -254,6 +256,25 @@ def _chain(proof: Proof) -> list[int]:
         chain.append(nodes[chain[-1]].premises[0])
     chain.reverse()
     return chain
+
+
+def sum_of_costs(proof: Proof, n: int) -> int:
+    """The sum of costs of the plan of a first-search proof: each agent's last step that moves or tells.
+
+    It bounds the second search: that plan, with each agent done after its last such step, is one
+    the second search can derive.
+    """
+    nodes = proof.nodes
+    chain = _chain(proof)
+    last = [0] * n
+    for t in range(1, len(chain)):
+        before, after = nodes[chain[t - 1]].args, nodes[chain[t]].args
+        tell = next((nodes[p].args for p in nodes[chain[t]].premises if nodes[p].pred == "in_range"), None)
+        for a in range(n):
+            moved = before[4 * a: 4 * a + 2] != after[4 * a: 4 * a + 2]
+            if moved or (tell is not None and tuple(before[4 * a: 4 * a + 2]) == tell[:2]):
+                last[a] = t
+    return sum(last)
 
 
 def _with_hooks(world: World, model) -> World:
