@@ -122,3 +122,31 @@ def _relay(rng: random.Random) -> TeamWorld:
 
 def _text(grid: list[list[str]]) -> str:
     return "\n".join("".join(row) for row in grid)
+
+
+def crowd(seed: int, size: int, agents: int, keys: int = 0, walls: float = 0.1) -> TeamWorld:
+    """A square room of `size` x `size` floor cells with scattered walls, `agents` agents, each
+    with its own goal, and `keys` key-and-door pairs dropped on free cells: for the scalable planner.
+
+    >>> w = crowd(1, 8, 5, keys=1)
+    >>> sum(c.isdigit() for c in w.map), len(w.goals), w.map.count("a"), w.map.count("A")
+    (5, 5, 1, 1)
+    """
+    if not 1 <= agents <= 9:
+        raise ValueError("a map has at most 9 agents (digits 1-9)")
+    rng = random.Random(seed)
+    grid = [["#"] * (size + 2) for _ in range(size + 2)]
+    cells = [(x, y) for y in range(1, size + 1) for x in range(1, size + 1)]
+    for x, y in cells:
+        grid[y][x] = "#" if rng.random() < walls else "."
+    free = [c for c in cells if grid[c[1]][c[0]] == "."]
+    rng.shuffle(free)
+    take = iter(free)
+    for a in range(1, agents + 1):
+        x, y = next(take)
+        grid[y][x] = str(a)
+    for letter in "abcdefgh"[:keys]:
+        (kx, ky), (dx, dy) = next(take), next(take)
+        grid[ky][kx], grid[dy][dx] = letter, letter.upper()
+    goals = {a: {next(take)} for a in range(1, agents + 1)}
+    return TeamWorld("crowd", _text(grid), goals)

@@ -69,7 +69,9 @@ class TeamPlan:
     makespan: int = 0
     sum_of_costs: int = 0
     costs: dict[int, int] = field(default_factory=dict)
-    proof: Proof | None = None
+    proof: Proof | None = None                             # the joint plan's proof (centralised)
+    proofs: dict[int, Proof] = field(default_factory=dict)  # each agent's proof (prioritised)
+    order: list[int] = field(default_factory=list)          # the order agents were planned in (prioritised)
     replay: TeamReplay | None = None
     explanation: str = ""
     seconds: float = 0.0
@@ -195,7 +197,7 @@ def team_program(program: Program, costs: bool, bound: int = 0) -> Program:
     return team
 
 
-def team_world(program: Program) -> World:
+def team_world(program: Program, limit: int | None = MAX_CENTRALISED) -> World:
     """The world of a program whose map has agents 1..n, checked for what the team dynamics assume."""
     world = program.world
     if world is None or not world.agents:
@@ -205,9 +207,9 @@ def team_world(program: Program) -> World:
         missing = min(set(range(1, len(numbers) + 1)) - set(numbers))
         raise WorldError(f"the agents are numbered {', '.join(map(str, numbers))}: agent {missing} is missing",
                          world.spans.get(world.agents[numbers[-1]]), hint="number the agents 1, 2, ... without gaps")
-    if len(numbers) > MAX_CENTRALISED:
-        raise UsageError(f"the centralised planner takes at most {MAX_CENTRALISED} agents, the map has {len(numbers)}",
-                         hint="its joint states grow as cells ** agents")
+    if limit is not None and len(numbers) > limit:
+        raise UsageError(f"the centralised planner takes at most {limit} agents, the map has {len(numbers)}",
+                         hint="its joint states grow as cells ** agents; crl.planning.prioritised plans larger teams")
     seen: dict[str, Cell] = {}
     for cell, letter in sorted(world.keys.items(), key=lambda item: (item[0][1], item[0][0])):
         if letter in seen and letter not in codes_of(program):
@@ -240,9 +242,9 @@ def plan_agents(program: Program) -> TeamPlan:
     proof = extract(model, "team_goal", costs[0])
     result = read_team_plan(world, proof, n, codes_of(program))
     result.states = reach.count("js") + model.count("js")
-    with_hooks = _with_hooks(world, model)
-    result.replay = TeamSimulator(with_hooks, codes=codes_of(program), goals=_goals(model, n)).replay(result.actions())
-    result.world = with_hooks
+    hooked = with_hooks(world, model)
+    result.replay = TeamSimulator(hooked, codes=codes_of(program), goals=agent_goals(model, n)).replay(result.actions())
+    result.world = hooked
     result.seconds = time.perf_counter() - started
     return result
 
@@ -277,7 +279,7 @@ def sum_of_costs(proof: Proof, n: int) -> int:
     return sum(last)
 
 
-def _with_hooks(world: World, model) -> World:
+def with_hooks(world: World, model) -> World:
     """The world with the cells the program blocks and the moves it forbids, for the simulator."""
     import dataclasses
 
@@ -286,7 +288,7 @@ def _with_hooks(world: World, model) -> World:
     return dataclasses.replace(world, blocked=blocked, forbidden=forbidden) if blocked or forbidden else world
 
 
-def _goals(model, n: int) -> dict[int, frozenset[Cell]]:
+def agent_goals(model, n: int) -> dict[int, frozenset[Cell]]:
     goals: dict[int, set[Cell]] = {i: set() for i in range(1, n + 1)}
     for a, x, y in model.facts("agent_goal"):
         goals.setdefault(a, set()).add((x, y))
@@ -381,7 +383,7 @@ def _reason(world, a, t, here, action, done, before, after, opened_before, opene
 
 def explain_unsolvable(world: World, model, n: int, codes: set[str]) -> str:
     """Why no joint plan exists, from every joint state the search derived."""
-    goals = _goals(model, n)
+    goals = agent_goals(model, n)
     cells = {a: set() for a in range(1, n + 1)}
     knows = {a: 0 for a in range(1, n + 1)}
     for args in model.facts("js"):
