@@ -140,6 +140,8 @@ def crowd(seed: int, size: int, agents: int, keys: int = 0, walls: float = 0.1) 
     for x, y in cells:
         grid[y][x] = "#" if rng.random() < walls else "."
     free = [c for c in cells if grid[c[1]][c[0]] == "."]
+    if len(free) < 2 * agents + 2 * keys:
+        raise ValueError(f"a {size} x {size} room has too few free cells for {agents} agents and {keys} keys")
     rng.shuffle(free)
     take = iter(free)
     for a in range(1, agents + 1):

@@ -1,0 +1,108 @@
+"""Plan time and size of the two team planners against team size and map size, and the gap
+of the prioritised planner to the optimum on the generated test worlds.
+
+Run from the repository root:
+
+    python benchmarks/agents.py                 # both tables and the gap
+    python benchmarks/agents.py --quick         # small sizes only
+    python benchmarks/agents.py --json out.json
+
+Worlds are `tests/agentgen.py`'s crowds (a square room, 10% walls, each agent its own goal,
+key-and-door pairs as given, 1 by default), seeds 0..2, median of the three. "states" counts the
+states the engine derived (joint states for the centralised planner, time-indexed states of
+all agents for the prioritised one); "peak MB" is tracemalloc's peak for one plan.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+import crl  # noqa: E402
+from crl.planning.agents import plan_agents  # noqa: E402
+from crl.planning.prioritised import plan_prioritised  # noqa: E402
+
+from agentgen import crowd, world  # noqa: E402
+
+CENTRALISED = [(4, 2), (6, 2), (8, 2), (10, 2), (4, 3), (5, 3)]
+PRIORITISED = [(8, 2), (8, 5), (16, 2), (16, 5), (16, 9), (32, 2), (32, 5), (32, 9)]
+QUICK = {"centralised": [(4, 2), (6, 2), (4, 3)], "prioritised": [(8, 2), (8, 5), (16, 5)]}
+
+
+def measure(planner, size: int, agents: int, keys: int, seeds=range(3)) -> dict:
+    times, states, peaks, solved, makespans = [], [], [], 0, []
+    for seed in seeds:
+        program = crl.parse(crowd(seed, size, agents, keys).text, "crowd.crl")
+        started = time.perf_counter()
+        plan = planner(program)
+        times.append(time.perf_counter() - started)
+        tracemalloc.start()  # a second run, traced: tracing slows it down
+        planner(program)
+        peaks.append(tracemalloc.get_traced_memory()[1] / 1e6)
+        tracemalloc.stop()
+        states.append(plan.states)
+        if plan.solvable:
+            solved += 1
+            makespans.append(plan.makespan)
+    return {"size": size, "agents": agents, "keys": keys, "seconds": statistics.median(times),
+            "states": int(statistics.median(states)), "peak_mb": statistics.median(peaks),
+            "solved": f"{solved}/{len(times)}", "makespan": statistics.median(makespans) if makespans else None}
+
+
+def gap(seeds=range(150)) -> dict:
+    """Where both planners find a plan on the generated test worlds: how much longer the prioritised one is."""
+    both = found = solvable = 0
+    extra_makespan = extra_cost = 0
+    for seed in seeds:
+        program = crl.parse(world(seed).text, "w.crl")
+        best = plan_agents(program)
+        if not best.solvable:
+            continue
+        solvable += 1
+        quick = plan_prioritised(program)
+        if quick.solvable:
+            found += 1
+            both += 1
+            extra_makespan += quick.makespan - best.makespan
+            extra_cost += quick.sum_of_costs - best.sum_of_costs
+    return {"solvable": solvable, "prioritised_found": found, "makespan_gap_total": extra_makespan,
+            "makespan_gap_mean": extra_makespan / both if both else None,
+            "sum_of_costs_gap_total": extra_cost}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--keys", type=int, default=1)
+    parser.add_argument("--json", metavar="FILE")
+    args = parser.parse_args(argv)
+    cases = QUICK if args.quick else {"centralised": CENTRALISED, "prioritised": PRIORITISED}
+    planners = {"centralised": plan_agents, "prioritised": plan_prioritised}
+    out: dict = {}
+    for name, sizes in cases.items():
+        print(f"{name}: size agents keys  seconds    states  peak MB  solved  makespan")
+        rows = []
+        for size, agents in sizes:
+            row = measure(planners[name], size, agents, args.keys)
+            rows.append(row)
+            print(f"{'':{len(name)}}  {size:4} {agents:6} {row['keys']:4} {row['seconds']:8.2f} {row['states']:9} "
+                  f"{row['peak_mb']:8.1f} {row['solved']:>7} {row['makespan']}")
+        out[name] = rows
+    out["gap"] = gap(range(0, 150, 5) if args.quick else range(150))
+    print("gap on the generated test worlds:", out["gap"])
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
