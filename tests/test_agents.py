@@ -83,6 +83,14 @@ def test_the_relay_needs_the_message_and_says_where_the_code_came_from():
     assert f"received from agent 1 at t={tells[0].time}" in door.reason
 
 
+def test_a_team_proof_is_a_proof_in_the_team_program_not_the_world_program():
+    program = crl.load(WORLDS / "handover.crl")
+    plan = plan_agents(program)
+    data = plan.proof.to_json()
+    assert crl.check(data, plan.program).valid
+    assert not crl.check(data, program).valid
+
+
 def test_the_unsolvable_world_explains_that_the_code_never_reaches_agent_2():
     plan = plan_agents(crl.load(WORLDS / "unsolvable.crl"))
     assert not plan.solvable

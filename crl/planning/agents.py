@@ -70,6 +70,7 @@ class TeamPlan:
     sum_of_costs: int = 0
     costs: dict[int, int] = field(default_factory=dict)
     proof: Proof | None = None                             # the joint plan's proof (centralised)
+    program: Program | None = None                         # the program it is a proof in: world + team rules
     proofs: dict[int, Proof] = field(default_factory=dict)  # each agent's proof (prioritised)
     order: list[int] = field(default_factory=list)          # the order agents were planned in (prioritised)
     replay: TeamReplay | None = None
@@ -241,6 +242,7 @@ def plan_agents(program: Program) -> TeamPlan:
     costs = sorted(model.facts("team_goal"))
     proof = extract(model, "team_goal", costs[0])
     result = read_team_plan(world, proof, n, codes_of(program))
+    result.program = team
     result.states = reach.count("js") + model.count("js")
     hooked = with_hooks(world, model)
     result.replay = TeamSimulator(hooked, codes=codes_of(program), goals=agent_goals(model, n)).replay(result.actions())
@@ -337,6 +339,12 @@ def read_team_plan(world: World, proof: Proof, n: int, codes: set[str]) -> TeamP
                 reason = _reason(world, a, t, here, action, f, (m, k), (m2, k2), opened_before, opened_after,
                                  letters, key_since, opened_by, learnt, codes, sender if a == receiver else None,
                                  told)
+            if reason == "waits":
+                passing = [(b, after[b - 1][:2]) for b in range(1, n + 1) if b != a
+                           and after[b - 1][:2] != before[b - 1][:2]
+                           and abs(after[b - 1][0] - x2) + abs(after[b - 1][1] - y2) == 1]
+                if passing:
+                    reason = "waits while " + ", ".join(f"agent {b} passes ({bx},{by})" for b, (bx, by) in passing)
             if f2 and not f:
                 done_at[a] = t
                 reason += "; done: stays on its goal"
