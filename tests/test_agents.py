@@ -260,6 +260,12 @@ def test_digits_are_agents_and_a_world_has_either_s_or_agents():
         _team("1.1")
 
 
+def test_an_agent_without_a_goal_is_named():
+    plan = plan_agents(crl.parse("grid {\n######\n#1.2.#\n######\n}\ngoal_of(2, 4, 1).\n", "w.crl"))
+    assert not plan.solvable and plan.explanation == "no joint plan: agent 1 has no goal (no G in the map, " \
+        "no goal_of(1, X, Y))"
+
+
 @pytest.mark.parametrize("text, message", [
     ("grid {\n#1.3#\n}\n", "agent 2 is missing"),
     ("grid {\n#1a.a2#\n}\n", "key a appears twice"),

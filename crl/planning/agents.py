@@ -405,6 +405,9 @@ def explain_unsolvable(world: World, model, n: int, codes: set[str]) -> str:
     bits = world.key_bits()
     parts = []
     for a in stuck:
+        if not goals[a]:
+            parts.append(f"agent {a} has no goal (no G in the map, no goal_of({a}, X, Y))")
+            continue
         border = sorted({(letter, cell) for cell, letter in world.doors.items() if cell not in cells[a]
                          and any((cell[0] + dx, cell[1] + dy) in cells[a] for dx, dy in MOVES.values())})
         why = []

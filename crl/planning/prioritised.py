@@ -134,14 +134,15 @@ def plan_prioritised(program: Program, order: list[int] | None = None) -> TeamPl
         orders = [agents, agents[::-1]] + [agents[k:] + agents[:k] for k in range(1, len(agents))]
         orders = [o for i, o in enumerate(orders) if o not in orders[:i]]
     timed = timed_program(program)
-    states = 0
+    states = tried = 0
     for attempt in orders:
         result = _plan_in_order(program, world, timed, attempt)
         states += result.states
-        if result.solvable:
+        tried += 1
+        if result.solvable or "has no goal" in result.explanation:  # no order gives a goal
             break
-    if not result.solvable and len(orders) > 1:
-        result.explanation += f" (tried {len(orders)} orders)"
+    if not result.solvable and tried > 1:
+        result.explanation += f" (tried {tried} orders)"
     result.states, result.seconds = states, time.perf_counter() - started
     result.order = attempt
     return result
@@ -161,6 +162,11 @@ def _plan_in_order(program: Program, world: World, timed: Program, order: list[i
         model = evaluate(searched, goals=["timed_goal"], stop_when="timed_goal")
         states += model.count("at_t")
         goals = model.facts("timed_goal")
+        if not goals and not any(row[0] == agent for row in model.facts("agent_goal")):
+            result = TeamPlan(world, False, explanation=f"agent {agent} has no goal (no G in the map, "
+                              f"no goal_of({agent}, X, Y))")
+            result.states = states
+            return result
         if not goals:
             result = TeamPlan(world, False, explanation=f"prioritised planning (order {', '.join(map(str, order))}) "
                               f"found no way for agent {agent} around the agents planned before it "
