@@ -24,6 +24,18 @@ TEAM_REASONS = ("no_move", "edge", "wall", "blocked", "locked", "unknown_agent",
 
 
 @dataclass(frozen=True)
+class TeamState:
+    """Where every agent is (in agent order), the keys each holds and the codes each knows, the
+    doors opened, and the key cells whose key still lies there."""
+
+    positions: tuple[Cell, ...]
+    keys: tuple[frozenset[str], ...]
+    known: tuple[frozenset[str], ...]
+    opened: frozenset[str]
+    floor: frozenset[Cell]
+
+
+@dataclass(frozen=True)
 class TeamReplay:
     """The outcome of replaying a joint plan.
 
@@ -68,70 +80,118 @@ class TeamSimulator:
         self.codes = frozenset(codes)
         self.goals = {a: frozenset(goals[a]) if goals else frozenset(world.goals) for a in world.agents}
 
-    def replay(self, actions: dict[int, list[str]]) -> TeamReplay:
+    def reset(self) -> TeamState:
+        """The state at time 0: every agent on its start, holding and knowing nothing."""
         world = self.world
         agents = sorted(world.agents)
-        pos = {a: world.agents[a] for a in agents}
-        keys: dict[int, set[str]] = {a: set() for a in agents}
-        known: dict[int, set[str]] = {a: set() for a in agents}
-        floor = {cell: letter for cell, letter in world.keys.items() if letter not in self.codes}
-        opened: set[str] = set()
-        paths = {a: [pos[a]] for a in agents}
+        return TeamState(tuple(world.agents[a] for a in agents), (frozenset(),) * len(agents),
+                         (frozenset(),) * len(agents), frozenset(),
+                         frozenset(cell for cell, letter in world.keys.items() if letter not in self.codes))
+
+    def step(self, state: TeamState, actions: dict[int, str], resolve: bool = False):
+        """One joint step: `(next state, invalid, collisions, unknown messages)`, each list as in `TeamReplay`
+        without the time. Agents missing from `actions` wait.
+
+        With `resolve`, colliding agents stay where they were (for learners that must live with
+        collisions); without, every valid move is made as planned and the collisions only reported.
+        """
+        world = self.world
+        agents = sorted(world.agents)
+        index = {a: i for i, a in enumerate(agents)}
+        pos = dict(zip(agents, state.positions))
+        keys = dict(zip(agents, state.keys))
+        known = dict(zip(agents, state.known))
+        new = dict(pos)
+        invalid: list = []
+        unknown: list = []
+        received: list[tuple[int, str]] = []
+        for a in agents:
+            action = actions.get(a, "wait")
+            if action == "wait":
+                continue
+            if action.startswith("tell "):
+                reason = self._tell(a, action, pos, known)
+                _, to, code = action.split()
+                if reason is None:
+                    received.append((int(to), code))
+                else:
+                    invalid.append((a, action, reason))
+                    if reason == "unknown_code":
+                        unknown.append((a, int(to), code))
+                continue
+            if action not in MOVES:
+                raise ValueError(f"unknown action {action!r}: the actions are {', '.join(MOVES)}, wait, tell N c")
+            target, reason = self._move(pos[a], action, keys[a], known[a], state.opened)
+            if reason is None:
+                new[a] = target
+            else:
+                invalid.append((a, action, reason))
+        collisions = self._collisions(agents, pos, new)
+        while resolve and collisions:
+            for _, _, pair, _ in collisions:
+                for a in pair:
+                    new[a] = pos[a]
+            collisions_now = self._collisions(agents, pos, new)
+            if not collisions_now:
+                break
+            collisions = collisions + collisions_now
+        floor, opened = set(state.floor), set(state.opened)
+        keys = {a: set(k) for a, k in keys.items()}
+        known = {a: set(k) for a, k in known.items()}
+        for a in agents:
+            cell = new[a]
+            if cell in floor:
+                floor.discard(cell)
+                keys[a].add(world.keys[cell])
+            if world.keys.get(cell) in self.codes:
+                known[a].add(world.keys[cell])
+            door = world.doors.get(cell)
+            if door is not None and door not in self.codes and door in keys[a]:
+                opened.add(door)
+        for to, code in received:
+            if to in index:
+                known[to].add(code)
+        after = TeamState(tuple(new[a] for a in agents), tuple(frozenset(keys[a]) for a in agents),
+                          tuple(frozenset(known[a]) for a in agents), frozenset(opened), frozenset(floor))
+        return after, invalid, collisions, unknown
+
+    @staticmethod
+    def _collisions(agents: list[int], pos: dict[int, Cell], new: dict[int, Cell]) -> list:
+        found = []
+        for i, a in enumerate(agents):
+            for b in agents[i + 1:]:
+                if new[a] == new[b]:
+                    found.append(("vertex", (a, b), new[a]))
+                elif new[a] == pos[b] and new[b] == pos[a] and pos[a] != pos[b]:
+                    found.append(("swap", (a, b), new[a]))
+        return [(None, kind, pair, cell) for kind, pair, cell in found]
+
+    def at_goals(self, state: TeamState) -> bool:
+        """Whether every agent stands on one of its goals (on distinct cells)."""
+        agents = sorted(self.world.agents)
+        return all(cell in self.goals[a] for a, cell in zip(agents, state.positions)) \
+            and len(set(state.positions)) == len(agents)
+
+    def replay(self, actions: dict[int, list[str]]) -> TeamReplay:
+        agents = sorted(self.world.agents)
+        state = self.reset()
+        paths = {a: [cell] for a, cell in zip(agents, state.positions)}
         invalid: list = []
         collisions: list = []
         unknown: list = []
         last_busy = {a: 0 for a in agents}
         steps = max((len(actions.get(a, [])) for a in agents), default=0)
         for t in range(1, steps + 1):
-            new = dict(pos)
-            received: list[tuple[int, str]] = []
-            for a in agents:
-                todo = actions.get(a, [])
-                action = todo[t - 1] if t - 1 < len(todo) else "wait"
+            now = {a: actions[a][t - 1] if t - 1 < len(actions.get(a, [])) else "wait" for a in agents}
+            for a, action in now.items():
                 if action != "wait":
                     last_busy[a] = t
-                if action.startswith("tell "):
-                    reason = self._tell(a, action, pos, known)
-                    if reason is None:
-                        _, to, code = action.split()
-                        received.append((int(to), code))
-                    else:
-                        invalid.append((t, a, action, reason))
-                        if reason == "unknown_code":
-                            _, to, code = action.split()
-                            unknown.append((t, a, int(to), code))
-                    continue
-                if action == "wait":
-                    continue
-                if action not in MOVES:
-                    raise ValueError(f"unknown action {action!r}: the actions are {', '.join(MOVES)}, wait, "
-                                     "tell N c")
-                target, reason = self._move(pos[a], action, keys[a], known[a], opened)
-                if reason is None:
-                    new[a] = target
-                else:
-                    invalid.append((t, a, action, reason))
-            for i, a in enumerate(agents):
-                for b in agents[i + 1:]:
-                    if new[a] == new[b]:
-                        collisions.append((t, "vertex", (a, b), new[a]))
-                    elif new[a] == pos[b] and new[b] == pos[a] and pos[a] != pos[b]:
-                        collisions.append((t, "swap", (a, b), new[a]))
-            for a in agents:
-                cell = new[a]
-                if cell in floor:
-                    keys[a].add(floor.pop(cell))
-                letter = world.keys.get(cell)
-                if letter in self.codes:
-                    known[a].add(letter)
-                door = world.doors.get(cell)
-                if door is not None and door not in self.codes and door in keys[a]:
-                    opened.add(door)
-            for to, code in received:
-                known[to].add(code)
-            pos = new
-            for a in agents:
-                paths[a].append(pos[a])
+            state, bad, crashed, told = self.step(state, now)
+            invalid += [(t, *entry) for entry in bad]
+            collisions += [(t, *entry[1:]) for entry in crashed]
+            unknown += [(t, *entry) for entry in told]
+            for a, cell in zip(agents, state.positions):
+                paths[a].append(cell)
         costs = {}
         for a in agents:
             path = paths[a]
@@ -139,9 +199,7 @@ class TeamSimulator:
             while settled > 0 and path[settled - 1] in self.goals[a]:
                 settled -= 1
             costs[a] = max(settled, last_busy[a])
-        final = [pos[a] for a in agents]
-        at_goals = all(pos[a] in self.goals[a] for a in agents) and len(set(final)) == len(final)
-        return TeamReplay(paths, invalid, collisions, unknown, at_goals, costs)
+        return TeamReplay(paths, invalid, collisions, unknown, self.at_goals(state), costs)
 
     def _tell(self, a: int, action: str, pos: dict[int, Cell], known: dict[int, set[str]]) -> str | None:
         parts = action.split()

@@ -74,6 +74,7 @@ class TeamPlan:
     proofs: dict[int, Proof] = field(default_factory=dict)  # each agent's proof (prioritised)
     order: list[int] = field(default_factory=list)          # the order agents were planned in (prioritised)
     replay: TeamReplay | None = None
+    simulator: TeamSimulator | None = None                 # what the plan was replayed in
     explanation: str = ""
     seconds: float = 0.0
     states: int = 0
@@ -245,7 +246,8 @@ def plan_agents(program: Program) -> TeamPlan:
     result.program = team
     result.states = reach.count("js") + model.count("js")
     hooked = with_hooks(world, model)
-    result.replay = TeamSimulator(hooked, codes=codes_of(program), goals=agent_goals(model, n)).replay(result.actions())
+    result.simulator = TeamSimulator(hooked, codes=codes_of(program), goals=agent_goals(model, n))
+    result.replay = result.simulator.replay(result.actions())
     result.world = hooked
     result.seconds = time.perf_counter() - started
     return result

@@ -181,7 +181,8 @@ def _plan_in_order(program: Program, world: World, timed: Program, order: list[i
     result.states = states
     hooks = with_hooks(world, model)
     result.world = hooks
-    result.replay = TeamSimulator(hooks, codes=codes, goals=agent_goals(model, len(world.agents))).replay(result.actions())
+    result.simulator = TeamSimulator(hooks, codes=codes, goals=agent_goals(model, len(world.agents)))
+    result.replay = result.simulator.replay(result.actions())
     return result
 
 
