@@ -5,7 +5,7 @@ from __future__ import annotations
 import crl
 from crl.planning.agents import plan_agents
 from crl.planning.qlearning import QConfig
-from crl.planning.team_qlearning import compare_team, render_team_table, train_team
+from crl.planning.team_qlearning import compare_team, render_team_table, team_to_json, train_team
 
 EASY = "grid {\n######\n#1..G#\n#2..G#\n######\n}\ngoal_of(1, 4, 1).\ngoal_of(2, 4, 2).\n"
 CROSSING = "grid {\n#####\n#1.2#\n##.##\n#####\n}\ngoal_of(1, 3, 1).\ngoal_of(2, 1, 1).\n"
@@ -31,3 +31,5 @@ def test_learners_collide_and_err_where_the_planner_does_neither():
     assert all(run.total_collisions > 0 and run.total_invalid > 0 for run in comparison.runs)
     table = render_team_table(comparison)
     assert "collisions" in table and f"{plan.makespan}" in table
+    data = team_to_json(comparison)
+    assert [run["collisions"] for run in data["runs"]] == [run.total_collisions for run in comparison.runs]

@@ -181,3 +181,11 @@ def _spread(values, digits: int = 0) -> str:
     low, high = min(values), max(values)
     mean = sum(values) / len(values)
     return f"{mean:.{digits}f} ({low:.{digits}f}-{high:.{digits}f})"
+
+
+def team_to_json(comparison: TeamComparison) -> dict:
+    return {"label": comparison.label, "makespan": comparison.makespan, "sum_of_costs": comparison.sum_of_costs,
+            "planner": {"invalid_actions": 0, "collisions": 0, "seconds": comparison.planner_seconds},
+            "runs": [{"seed": run.config.seed, "episodes": run.config.episodes, "invalid_actions": run.total_invalid,
+                      "collisions": run.total_collisions, "stable_episode": run.stable_episode,
+                      "final_makespan": run.final_makespan, "seconds": run.seconds} for run in comparison.runs]}
