@@ -438,7 +438,8 @@ def describe(result: TeamPlan) -> str:
     lines += ["", f"makespan {result.makespan}, sum of costs {result.sum_of_costs}; replayed in the team simulator: "
               f"{len(replay.collisions)} collisions, {len(replay.invalid)} invalid actions, "
               f"{'all agents end on their goals' if replay.at_goals else 'NOT all agents end on their goals'}; "
-              f"proof: {result.proof.steps} steps"]
+              + (f"proof: {result.proof.steps} steps" if result.proof is not None else
+                 f"one proof per agent: {sum(p.steps for p in result.proofs.values())} steps in all")]
     return "\n".join(lines) + "\n"
 
 
@@ -452,5 +453,6 @@ def to_json(result: TeamPlan) -> dict:
              "timelines": {str(a): [{"time": s.time, "action": s.action, "to": list(s.to), "reason": s.reason,
                                      "proof_node": s.node} for s in steps] for a, steps in result.timelines.items()},
              "collisions": len(result.replay.collisions), "invalid_actions": len(result.replay.invalid),
-             "proof": result.proof.to_json()}
+             **({"proof": result.proof.to_json()} if result.proof is not None else
+                {"proofs": {str(a): p.to_json() for a, p in result.proofs.items()}})}
     return data

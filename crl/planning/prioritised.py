@@ -64,7 +64,7 @@ class _Reservations:
     def __init__(self, world: World):
         self.world = world
         self.cells: dict[int, list[Cell]] = {}       # agent -> its cell at each time up to its arrival
-        self.opened: dict[int, int] = {}             # door bit -> time first stood on by its key holder
+        self.opened: dict[int, tuple[int, int]] = {}  # door bit -> (time, agent) first stood on by its key holder
         self.claimed: dict[int, tuple[Cell, int]] = {}  # key bit -> (cell, time picked up)
 
     def add(self, agent: int, cells: list[Cell], masks: list[int]) -> None:
@@ -77,7 +77,7 @@ class _Reservations:
                     self.claimed[bits[letter]] = (cell, t)
             door = self.world.doors.get(cells[t])
             if door is not None and masks[t] & bits[door]:
-                self.opened.setdefault(bits[door], t)
+                self.opened.setdefault(bits[door], (t, agent))
 
     def horizon(self, free_cells: int) -> int:
         longest = max((len(c) - 1 for c in self.cells.values()), default=0)
@@ -103,7 +103,7 @@ class _Reservations:
         open_mask = set()
         for t in range(horizon + 1):
             mask = 0
-            for bit, when in self.opened.items():
+            for bit, (when, _) in self.opened.items():
                 if when < t:
                     mask |= bit
             open_mask.add((t, mask))
@@ -186,13 +186,20 @@ def _plan_in_order(program: Program, world: World, timed: Program, order: list[i
     return result
 
 
-def _read(proof: Proof) -> tuple[list[Cell], list[int]]:
-    """The cells and key masks of an agent's proof, time 0 first, along its chain of `at_t` states."""
+def _chain(proof: Proof) -> list[int]:
+    """The `at_t` nodes of an agent's proof, time 0 first: each step's first premise is the state before."""
     nodes = proof.nodes
     chain = [nodes[-1].premises[0]]
     while nodes[chain[-1]].premises and nodes[nodes[chain[-1]].premises[0]].pred == "at_t":
         chain.append(nodes[chain[-1]].premises[0])
     chain.reverse()
+    return chain
+
+
+def _read(proof: Proof) -> tuple[list[Cell], list[int]]:
+    """The cells and key masks of an agent's proof, time 0 first."""
+    nodes = proof.nodes
+    chain = _chain(proof)
     return [tuple(nodes[i].args[1:3]) for i in chain], [nodes[i].args[3] for i in chain]
 
 
@@ -204,24 +211,49 @@ def _team_plan(world: World, plans: _Reservations, proofs: dict[int, Proof], ord
         cells = plans.cells[agent] + [plans.cells[agent][-1]] * (makespan + 1 - len(plans.cells[agent]))
         paths[agent] = cells
         before = [a for a in order[:order.index(agent)]]
+        chain = _chain(proofs[agent])
+        states = [proofs[agent].nodes[i].args for i in chain]
         steps = []
         for t in range(1, makespan + 1):
             move = _DIRECTIONS.get((cells[t][0] - cells[t - 1][0], cells[t][1] - cells[t - 1][1]), "wait")
-            if t >= len(plans.cells[agent]):
-                reason = "waits, done"
-            elif move == "wait":
-                blockers = [a for a in before if t < len(plans.cells[a]) and
-                            plans.cells[a][min(t, len(plans.cells[a]) - 1)] in _neighbours(cells[t])]
+            if t >= len(chain):
+                steps.append(TeamStep(t, agent, move, cells[t], "waits, done", chain[-1]))
+                continue
+            if move == "wait":
+                blockers = [a for a in before if plans.cells[a][min(t, len(plans.cells[a]) - 1)]
+                            in _neighbours(cells[t])]
                 reason = "waits" + (f" for agent {', '.join(map(str, blockers))}" if blockers else "")
             else:
-                reason = "floor"
-                if t == len(plans.cells[agent]) - 1:
-                    reason = "reaches its goal; done: stays on it"
-            steps.append(TeamStep(t, agent, move, cells[t], reason, -1))
+                reason = _reason(world, plans, cells[t], states[t - 1], states[t])
+            if t == len(chain) - 1:
+                reason += "; reaches its goal, done: stays on it"
+            steps.append(TeamStep(t, agent, move, cells[t], reason, chain[t]))
         timelines[agent] = steps
     costs = {a: len(c) - 1 for a, c in sorted(plans.cells.items())}
     return TeamPlan(world, True, timelines=timelines, paths=paths, makespan=makespan,
                     sum_of_costs=sum(costs.values()), costs=costs, proofs=proofs)
+
+
+def _reason(world: World, plans: _Reservations, here: Cell, before: tuple, after: tuple) -> str:
+    """Why an agent may step onto `here` (its `at_t` states before and after), and what it gains there."""
+    bits = world.key_bits()
+    parts = []
+    door = world.doors.get(here)
+    if door is not None:
+        bit = bits[door]
+        if before[4] & bit:
+            parts.append(f"code door {door.upper()}: knows code {door}")
+        elif before[3] & bit:
+            parts.append(f"door {door.upper()}: holds key {door}")
+        elif bit in plans.opened:
+            when, who = plans.opened[bit]
+            parts.append(f"door {door.upper()} opened by agent {who} at t={when}")
+    for letter, bit in sorted(bits.items()):
+        if after[3] & bit and not before[3] & bit:
+            parts.append(f"picks up key {letter}")
+        if after[4] & bit and not before[4] & bit:
+            parts.append(f"reads code {letter} on the terminal")
+    return "; ".join(parts) or "floor"
 
 
 def _neighbours(cell: Cell) -> set[Cell]:
