@@ -282,3 +282,12 @@ def test_the_agents_document_examples(monkeypatch):
     monkeypatch.chdir(root)
     result = doctest.testfile(str(root / "docs" / "agents.md"), module_relative=False, optionflags=doctest.ELLIPSIS)
     assert result.failed == 0 and result.attempted >= 8
+
+
+def test_a_code_relayed_over_two_hops_names_both():
+    plan = plan_agents(crl.load(WORLDS / "relay3.crl"))
+    assert [s.action for s in plan.timelines[1] if s.action.startswith("tell")] == ["tell 2 c"]
+    assert [s.action for s in plan.timelines[2] if s.action.startswith("tell")] == ["tell 3 c"]
+    door = next(s for s in plan.timelines[3] if s.to == (4, 3))
+    assert re.search(r"received from agent 2 at t=\d+ \(who received it from agent 1 at t=\d+ "
+                     r"\(who read it at t=\d+\)\)", door.reason)

@@ -364,8 +364,10 @@ def _reason(world, a, t, here, action, done, before, after, opened_before, opene
     (m, k), (m2, k2) = before, after
     parts: list[str] = []
     if sender is not None:
-        parts.append(f"receives code {told} from agent {sender} (who {learnt[(sender, told)].replace('read', 'read it')})")
-        learnt[(a, told)] = f"received from agent {sender} at t={t}"
+        source = learnt[(sender, told)]  # "read at t=3", or "received from agent 1 at t=9 (...)"
+        who = "who " + source.replace("read at", "read it at", 1).replace("received from", "received it from", 1)
+        parts.append(f"receives code {told} from agent {sender} ({who})")
+        learnt[(a, told)] = f"received from agent {sender} at t={t} ({who})"
     if here in world.doors and action != "wait":
         letter = world.doors[here]
         if letter in codes:
