@@ -48,10 +48,10 @@ def test_generated_worlds_match_an_independent_joint_search(seed):
 
 
 def test_the_generated_worlds_cover_every_kind_solvable_and_not():
-    seen = {(world(seed).kind, solve(world(seed).map, world(seed).goals, world(seed).codes, (),
-                                     world(seed).no_move).solvable) for seed in SEEDS}
+    worlds = [world(seed) for seed in SEEDS]
+    seen = {(w.kind, solve(w.map, w.goals, w.codes, (), w.no_move).solvable) for w in worlds}
     assert seen == {(kind, solvable) for kind in KINDS for solvable in (True, False)}
-    maps = [world(seed).map for seed in SEEDS]
+    maps = [w.map for w in worlds]
     assert any("3" in m for m in maps) and any("C" in m for m in maps) and any("A" in m for m in maps)
 
 
