@@ -276,6 +276,8 @@ def cmd_plan(args) -> int:
     from crl.planning import describe, to_json
 
     program = _load(args.files)
+    if program.world is not None and program.world.agents:
+        return _plan_team(args, program)
     via = None
     if args.via:
         from crl.planning.chain import plan_via
@@ -301,12 +303,59 @@ def cmd_plan(args) -> int:
     return 0 if result.solvable else 1
 
 
+def _plan_team(args, program) -> int:
+    """`crl plan` on a world with agents: the joint plan, one timeline per agent (docs/agents.md)."""
+    from crl import api
+    from crl.planning.agents import describe, to_json
+
+    if args.via or args.svg:
+        raise UsageError("--via and --svg are for a world with one agent", hint="a world with agents takes --format "
+                         "and -o")
+    result = api.plan_agents(program)
+    if args.output and result.solvable:
+        write_atomic(args.output, json.dumps(result.proof.to_json(), indent=1, ensure_ascii=False) + "\n")
+    if args.format == "json":
+        sys.stdout.write(json.dumps(to_json(result), ensure_ascii=False) + "\n")
+    else:
+        sys.stdout.write(describe(result))
+    return 0 if result.solvable else 1
+
+
+def _compare_team(args, program) -> int:
+    """`crl compare` on a world with agents: the centralised planner against independent Q-learners."""
+    from crl import api
+    from crl.planning.qlearning import QConfig
+    from crl.planning.team_qlearning import compare_team, render_team_table, team_to_json
+
+    if args.seeds < 1:
+        raise UsageError("--seeds needs at least 1")
+    plan = api.plan_agents(program)
+    if not plan.solvable:
+        print(plan.explanation, file=sys.stderr)
+        return 1
+    config = QConfig(episodes=args.episodes) if args.episodes else QConfig()
+    data_of = compare_team(plan, config, range(args.seeds), label=", ".join(args.files))
+    data = team_to_json(data_of)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        write_atomic(out / "comparison.json", json.dumps(data, indent=1) + "\n")
+        print(f"wrote {out / 'comparison.json'}", file=sys.stderr)
+    if args.format == "json":
+        sys.stdout.write(json.dumps(data, indent=1) + "\n")
+    else:
+        sys.stdout.write(render_team_table(data_of))
+    return 0
+
+
 def cmd_compare(args) -> int:
     from crl import api
     from crl.planning.experiment import ProgressBar, compare, render_table, to_json
     from crl.planning.qlearning import QConfig
 
     program = _load(args.files)
+    if program.world is not None and program.world.agents:
+        return _compare_team(args, program)
     first = api.plan(program)
     world = first.world  # with the cells and moves the world's rules block, for the simulator
     config = QConfig(episodes=args.episodes, seed=0) if args.episodes else QConfig()
