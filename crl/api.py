@@ -438,8 +438,12 @@ def plan_text(result, *, show_map: bool | None = None) -> str:
     """A plan (or a `plan_via` result) as `crl plan` prints it: the map with the path, the steps, the total.
     `show_map`: print the map; by default only when it is at most `LARGE_MAP` cells wide and tall."""
     from crl.planning import describe
+    from crl.planning.agents import TeamPlan
+    from crl.planning.agents import describe as describe_team
     from crl.planning.chain import ViaPlan
 
+    if isinstance(result, TeamPlan):
+        return describe_team(result)
     world = result.plan.world if isinstance(result, ViaPlan) else result.world
     if show_map is None:
         show_map = max(world.width, world.height) <= LARGE_MAP
@@ -451,8 +455,12 @@ def plan_text(result, *, show_map: bool | None = None) -> str:
 def plan_json(result) -> dict:
     """A plan (or a `plan_via` result) as `crl plan --format json` prints it."""
     from crl.planning import to_json
+    from crl.planning.agents import TeamPlan
+    from crl.planning.agents import to_json as team_json
     from crl.planning.chain import ViaPlan
 
+    if isinstance(result, TeamPlan):
+        return team_json(result)
     if not isinstance(result, ViaPlan):
         return to_json(result)
     data = to_json(result.plan)
@@ -500,16 +508,32 @@ def compare(program: Program, *, episodes: int | None = None, seeds: int = 5, la
         if out.exists() and not out.is_dir():
             raise UsageError(f"cannot write {out}: it is a file, not a folder",
                              hint="--out names a folder for comparison.json and the figures")
+    if has_agents(program):  # the team planner against independent Q-learners, one per agent
+        from crl.planning.team_qlearning import compare_team
+
+        team = plan_agents(program)
+        if not team.solvable:
+            raise CrlError(team.explanation, code="unreachable_goal")
+        comparison = compare_team(team, config, range(seeds), label=label)
+        if out is None:
+            return comparison, []
+        _folder(out)
+        write(out / "comparison.json", json.dumps(comparison_json(comparison), indent=1) + "\n")
+        return comparison, [out / "comparison.json"]
     world = plan(program).world  # with the cells and moves the world's rules block, for the simulator
     comparison = _compare(world, lambda _world: plan(program), config, range(seeds), label=label, progress=progress)
     if out is None:
         return comparison, []
+    _folder(out)
+    write(out / "comparison.json", json.dumps(comparison_json(comparison), indent=1) + "\n")
+    return comparison, [out / "comparison.json", *write_figures(comparison, world, out)]
+
+
+def _folder(out: Path) -> None:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise UsageError(f"cannot write {out}: {err.strerror or err}") from None
-    write(out / "comparison.json", json.dumps(comparison_json(comparison), indent=1) + "\n")
-    return comparison, [out / "comparison.json", *write_figures(comparison, world, out)]
 
 
 
@@ -530,15 +554,17 @@ def elapsed(stream, label: str = "", after: float = 3.0):
 def comparison_json(comparison) -> dict:
     """The comparison as `crl compare --format json` prints it."""
     from crl.planning.experiment import to_json
+    from crl.planning.team_qlearning import TeamComparison, team_to_json
 
-    return to_json(comparison)
+    return team_to_json(comparison) if isinstance(comparison, TeamComparison) else to_json(comparison)
 
 
 def comparison_table(comparison) -> str:
     """The comparison as the table `crl compare` prints."""
     from crl.planning.experiment import render_table
+    from crl.planning.team_qlearning import TeamComparison, render_team_table
 
-    table = render_table(comparison)
+    table = render_team_table(comparison) if isinstance(comparison, TeamComparison) else render_table(comparison)
     return table if table.endswith("\n") else table + "\n"
 
 
@@ -689,6 +715,19 @@ def certify_plan_via(program: Program, subgoals: str, result=None) -> dict:
     return segments(program, conditions, [segment.end for segment in result.segments])
 
 
+def plan_agents(program: Program):
+    """The joint plan of a world with agents (digits 1-9 in its map): least makespan, then least
+    sum of costs, every step justified by its proof (docs/agents.md)."""
+    from crl.planning.agents import plan_agents as _plan_agents
+
+    return _plan_agents(program)
+
+
+def has_agents(program: Program) -> bool:
+    """Whether `program` is a world with agents (digits 1-9 in its map), planned by `plan_agents`."""
+    return program.world is not None and bool(program.world.agents)
+
+
 __all__ = [
     "__version__",
     "Answers",
@@ -714,12 +753,14 @@ __all__ = [
     "evaluate",
     "explain",
     "export_coq",
+    "has_agents",
     "load",
     "minigrid",
     "minigrid_compare",
     "parse",
     "parse_query",
     "plan",
+    "plan_agents",
     "plan_json",
     "plan_svg",
     "plan_text",

@@ -102,8 +102,13 @@ def cmd_plan(args) -> int:
     output, svg, certify = _output(args.output), _output(args.svg), _output(args.certify)
     _distinct(output, svg, certify)
     program = _load(args.files)
+    if api.has_agents(program) and (args.via is not None or svg or certify):
+        raise UsageError("--via, --svg and --certify are for a world with one agent",
+                         hint="a world with agents takes --format, --map and -o")
     with api.elapsed(sys.stderr, "planning"):
-        if args.via is not None:
+        if api.has_agents(program):
+            result = shown = api.plan_agents(program)
+        elif args.via is not None:
             via = api.plan_via(program, args.via)
             result, shown = via.plan, via
         else:
