@@ -147,6 +147,10 @@ def check(data, program: Program | None = None):
         return result
     from crl.proof import compare_program
 
+    if has_agents(program):  # a team plan's proof embeds the world's rules with the team dynamics
+        from crl.planning.agents import checked_program
+
+        program = checked_program(program, data)
     problem = compare_program(data, program)
     if problem is None:
         return result

@@ -43,3 +43,13 @@ def test_compare_sets_the_planner_against_q_learners(capsys):
                      "--format", "json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["makespan"] == 6 and [run["episodes"] for run in data["runs"]] == [5, 5]
+
+
+def test_a_team_proof_checks_against_its_world_and_no_other(capsys, tmp_path):
+    proof = tmp_path / "proof.json"
+    assert cli.main(["plan", str(WORLDS / "relay.crl"), "-o", str(proof)]) == 0
+    capsys.readouterr()
+    assert cli.main(["check", str(proof), "--program", str(WORLDS / "relay.crl")]) == 0
+    assert capsys.readouterr().out.startswith("valid: team_goal(24)")
+    assert cli.main(["check", str(proof), "--program", str(WORLDS / "corridor.crl")]) == 1
+    assert "is not a fact of the given program" in capsys.readouterr().out

@@ -199,6 +199,19 @@ def team_program(program: Program, costs: bool, bound: int = 0) -> Program:
     return team
 
 
+def checked_program(program: Program, proof) -> Program:
+    """The program a team plan's proof (a dict, JSON text or bytes) must embed when it was planned in the world
+    `program`: its rules with the team dynamics of the second search and the cost bound the proof states (any
+    bound: the plan's claim, a joint plan of the stated sum of costs, does not depend on which)."""
+    import json
+
+    data = proof if isinstance(proof, dict) else json.loads(proof)
+    axioms = data.get("axioms") if isinstance(data, dict) else None
+    bounds = [fact.get("args") for fact in axioms or () if isinstance(fact, dict) and fact.get("pred") == "cost_bound"]
+    bound = bounds[0][0] if len(bounds) == 1 and isinstance(bounds[0], list) and len(bounds[0]) == 1 else 0
+    return team_program(program, True, bound if type(bound) is int else 0)
+
+
 def team_world(program: Program, limit: int | None = MAX_CENTRALISED) -> World:
     """The world of a program whose map has agents 1..n, checked for what the team dynamics assume."""
     world = program.world
