@@ -40,7 +40,10 @@ def write_atomic(path: str | Path, text: str) -> None:
 def _load(paths):
     from crl import api
 
-    return api.load(*paths) if len(paths) > 1 else api.load(paths[0])
+    program = api.load(*paths) if len(paths) > 1 else api.load(paths[0])
+    for warning in program.warnings:
+        print(warning, file=sys.stderr)
+    return program
 
 
 # crl run ----------------------------------------------------------------------------------------------------

@@ -25,7 +25,7 @@ from crl.engine.joins import Step, plan_rule
 from crl.engine.relation import Relation
 from crl.errors import EvaluationError, ProgramError
 from crl.program import arith
-from crl.program.clauses import Clause, was_anonymous
+from crl.program.clauses import Clause
 from crl.syntax import nodes as n
 
 _PY_CMP = {"=": "==", "!=": "!=", "<": "<", "<=": "<=", ">": ">", ">=": ">="}
@@ -189,7 +189,14 @@ class _Writer:
             if not rel.facts and atom.pred not in self.changing:
                 self.emit(f"# {lit}: always true, {atom.pred} is complete and empty")
                 return
-            if len(step.bound) == atom.arity:
+            repeats = _repeated_existentials(atom, self.clause.existential)
+            if repeats:
+                # `not s(X, P, P)`: no fact of the bucket has equal values where P repeats.
+                source = f"{self.index_of(rel, step.bound)}.get({self.key(atom, step.bound)}, ())" \
+                    if step.bound else self.facts_of(rel)
+                test = " and ".join(f"t[{p}] == t[{q}]" for p, q in repeats)
+                self.emit(f"if any({test} for t in {source}): {self.fail()}")
+            elif len(step.bound) == atom.arity:
                 self.emit(f"if {self.tuple_of(atom.args)} in {self.facts_of(rel)}: {self.fail()}")
             elif step.bound:
                 self.emit(f"if {self.key(atom, step.bound)} in {self.index_of(rel, step.bound)}: {self.fail()}")
@@ -288,8 +295,11 @@ def compile_probe(clause: Clause, along, relations: dict[str, Relation]) -> Comp
         if isinstance(lit, n.Negation):
             # The negated atom is matched against the given tuples, then the negation itself is
             # still tested: `not q(_, 0)` given q(a, 0) holds only if no q(_, 0) is left at all.
-            # The atom's anonymous variables get names of their own, so that the negation's stay free.
-            args = tuple(n.Var(f"_given{k}") if isinstance(a, n.Var) and was_anonymous(a) else a
+            # The atom's existential variables get names of their own, so that the negation's stay free
+            # (one name per variable, so that a repeated one still forces equal positions).
+            first: dict[str, int] = {}
+            args = tuple(n.Var(f"_given{first.setdefault(a.name, k)}")
+                         if isinstance(a, n.Var) and a.name in clause.existential else a
                          for k, a in enumerate(lit.atom.args))
             body = list(clause.body)
             body[along] = n.Atom(lit.atom.pred, args, lit.atom.span)
@@ -331,6 +341,18 @@ def _emit_steps(w: _Writer, steps: list[Step], bound: set[str], fact_var: dict[i
             w.indent += 1
             w.depth = 0
         w.step(step, bound, fact_var)
+
+
+def _repeated_existentials(atom: n.Atom, existential: frozenset[str]) -> list[tuple[int, int]]:
+    """Pairs of positions of `atom` that hold one existential variable: (first position, a later one)."""
+    first: dict[str, int] = {}
+    pairs = []
+    for p, arg in enumerate(atom.args):
+        if isinstance(arg, n.Var) and arg.name in existential:
+            if arg.name in first:
+                pairs.append((first[arg.name], p))
+            first.setdefault(arg.name, p)
+    return pairs
 
 
 def _provenance(clause: Clause, fact_var: dict[int, str]) -> str:

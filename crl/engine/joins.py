@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from crl.program.clauses import Clause, was_anonymous
+from crl.program.clauses import Clause
 from crl.syntax import nodes as n
 
 
@@ -107,7 +107,7 @@ def plan_rule(clause: Clause, delta_index: int | None, prebound=()) -> list[Step
             for i in list(remaining):
                 lit = clause.body[i]
                 if isinstance(lit, n.Negation):
-                    needed = {a.name for a in lit.atom.args if isinstance(a, n.Var) and not was_anonymous(a)}
+                    needed = {a.name for a in lit.atom.args if isinstance(a, n.Var) and a.name not in clause.existential}
                     if needed <= bound:
                         positions = tuple(p for p, a in enumerate(lit.atom.args)
                                           if isinstance(a, n.Const) or (isinstance(a, n.Var) and a.name in bound))

@@ -2,17 +2,19 @@
 
 Owns: `Clause` (a numbered rule with its source), `lower_rule` (anonymous variables renamed,
 arithmetic in body atoms lifted into comparisons), `fold_fact` (a ground head evaluated),
-and the safety check (`unbound_variable`).
+the safety check (`unbound_variable`) and the `existential_variable` warning.
 
 Invariant: in a lowered clause, body atoms have only variables and constants as arguments;
 every variable of the head, of a comparison or of a negated atom is bound by a positive atom
-or by an `X = expr` whose right side is bound — except the renamed anonymous variables of a
-negated atom, which are existential there.
+or by an `X = expr` whose right side is bound — except a variable that occurs in one negated
+atom and nowhere else (a renamed `_`, or a named one), which is existential there
+(`Clause.existential`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 from crl.errors import EvaluationError, ProgramError, Span
 from crl.program import arith
@@ -32,6 +34,14 @@ class Clause:
     @property
     def positives(self) -> tuple[n.Atom, ...]:
         return tuple(lit for lit in self.body if isinstance(lit, n.Atom))
+
+    @cached_property
+    def existential(self) -> frozenset[str]:
+        """The variables that occur only in negated atoms: `not q(X, P)` means "no q(X, P) for any P"."""
+        negated = {name for lit in self.body if isinstance(lit, n.Negation) for name in n.variables(lit)}
+        elsewhere = {name for part in (self.head, *self.body) if not isinstance(part, n.Negation)
+                     for name in n.variables(part)}
+        return frozenset(negated - elsewhere)
 
     @property
     def where(self) -> str:
@@ -167,21 +177,77 @@ def bound_variables(body: tuple[n.Literal, ...]) -> set[str]:
 
 
 def check_safety(clause: Clause) -> None:
-    """Raise `unbound_variable` for the first head, negated or comparison variable nothing binds."""
+    """Raise `unbound_variable` for the first head, negated or comparison variable nothing binds.
+
+    A variable of one negated atom that occurs nowhere else is existential there; one shared by
+    two negated atoms and nothing else is unsafe, since nothing says whether they mean one value.
+    """
     bound = bound_variables(clause.body)
     places = [("the head", clause.head)] + [(_place(lit), lit) for lit in clause.body if not isinstance(lit, n.Atom)]
     for place, part in places:
         for var in _vars_with_spans(part):
             if var.name in bound:
                 continue
+            if var.name in clause.existential:
+                negations = [lit for lit in clause.body if isinstance(lit, n.Negation) and var.name in n.variables(lit)]
+                if len(negations) == 1:
+                    continue  # `not edge(X, _)`, `not s(X, P, P)`: existential inside the negation.
+                raise ProgramError(f"variable {var.name} occurs only in negated atoms, and in {len(negations)} of them "
+                                   f"({negations[0]}, {negations[1]}): nothing says whether they mean one value",
+                                   var.span or clause.span, code="unbound_variable",
+                                   hint=f"bind {var.name} with a positive atom, or give each negated atom a variable "
+                                   f"of its own ({var.name}1, {var.name}2) to mean 'for no value' in each")
             anonymous = was_anonymous(var)
-            if anonymous and isinstance(part, n.Negation):
-                continue  # `not edge(X, _)`: existential inside the negation.
             shown = "_" if anonymous else var.name
             raise ProgramError(f"variable {shown} in {place} is not bound by a positive body atom",
                                var.span or clause.span, code="unbound_variable",
                                hint=f"add a positive atom that binds {shown}, or bind it with {shown} = <expression>"
                                if not anonymous else "'_' matches anything only in a body atom; name the variable")
+
+
+@dataclass(frozen=True)
+class ProgramWarning:
+    """Something a program means that its author may not have meant; `code` is stable, as for errors."""
+
+    code: str
+    message: str
+    span: Span | None
+    hint: str = ""
+
+    def __str__(self) -> str:
+        where = f"{self.span}: " if self.span is not None else ""
+        parts = [f"{where}warning[{self.code}]: {self.message}"]
+        if self.span is not None and (excerpt := self.span.excerpt()):
+            parts.append(excerpt)
+        if self.hint:
+            parts.append(f"hint: {self.hint}")
+        return "\n".join(parts)
+
+
+def existential_warnings(clause: Clause) -> list[ProgramWarning]:
+    """An `existential_variable` warning for each named variable that occurs only in a negated atom.
+
+    A name starting with `_` says the author means "any value", as `_` does, so it is not warned about.
+
+    >>> from crl.syntax.parse import parse_text
+    >>> rule = lower_rule(parse_text("p(X) :- q(X), not r(X, P, P), not s(X, _Q).").items[0], 0)
+    >>> [w.message for w in existential_warnings(rule)]
+    ['variable P occurs only in the negated atom not r(X, P, P): it means "for no P"']
+    """
+    out = []
+    for lit in clause.body:
+        if not isinstance(lit, n.Negation):
+            continue
+        warned = set()
+        for var in _vars_with_spans(lit):
+            if var.name in clause.existential and not var.name.startswith("_") and var.name not in warned:
+                warned.add(var.name)
+                out.append(ProgramWarning(
+                    "existential_variable", f'variable {var.name} occurs only in the negated atom {lit}: it means '
+                    f'"for no {var.name}"', var.span or clause.span,
+                    hint=f"name it _{var.name} to say so and silence this warning, or bind {var.name} with a positive "
+                    "atom if it should stand for one value"))
+    return out
 
 
 def _place(lit: n.Literal) -> str:

@@ -5,7 +5,8 @@ facts, decodes a grid block into facts (through crl.grid) and adds the shipped d
 checks arities (`arity_mismatch`). Strata are computed on demand (`Program.strata`).
 
 Invariant: every clause in `rules` is lowered and safe; every predicate has one arity, and
-`facts` holds only tuples of that arity whose items are int or interned str.
+`facts` holds only tuples of that arity whose items are int or interned str. `warnings` holds
+what building noticed but accepted (`ProgramWarning`s, in program order); the caller shows them.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import sys
 from functools import cached_property
 
 from crl.errors import ProgramError, Source, Span, UsageError, WorldError
-from crl.program.clauses import Clause, fold_fact, lower_rule
+from crl.program.clauses import Clause, ProgramWarning, existential_warnings, fold_fact, lower_rule
 from crl.program.strata import Strata, stratify
 from crl.syntax import nodes as n
 from crl.syntax.include import load_items
@@ -74,6 +75,7 @@ class Program:
         self.world = world
         self.source = source
         self.items: list[n.Item] | None = None  # what `build` made it from, so a tool can rebuild it edited
+        self.warnings: list[ProgramWarning] = []
 
     @classmethod
     def from_text(cls, text: str, source: str = "inline") -> Program:
@@ -159,6 +161,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
     rules: list[Clause] = []
     facts: dict[str, set] = {}
     queries: list[Query] = []
+    warnings: list[ProgramWarning] = []
     arities: dict[str, tuple[int, Span | None]] = {}
 
     def note_arity(atom: n.Atom) -> None:
@@ -181,6 +184,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
                     note_arity(lit.atom)
             if item.body:
                 rules.append(lower_rule(item, len(rules)))
+                warnings.extend(existential_warnings(rules[-1]))
             else:
                 facts.setdefault(item.head.pred, set()).add(fold_fact(item))
         elif isinstance(item, n.Query):
@@ -188,7 +192,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
                 if isinstance(lit, (n.Atom, n.Negation)):
                     note_arity(lit if isinstance(lit, n.Atom) else lit.atom)
             query = Query(item.body, item.span, item.text)
-            query.clause()  # safety check now, with the query's own span
+            warnings.extend(existential_warnings(query.clause()))  # safety checked now, with the query's own span
             queries.append(query)
     for pred, rows in grid_facts.items():
         known = arities.get(pred)
@@ -202,6 +206,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
         facts.setdefault(pred, set()).update(rows)
     program = Program(rules, facts, queries, arities, world, source)
     program.items = items
+    program.warnings = warnings
     _ = program.strata  # cyclic_negation is a program error: report it when the program is built
     return program
 
