@@ -219,8 +219,21 @@ def predicates(program: Program) -> dict[str, int]:
     return arity
 
 
+def existential(rule: Rule) -> set[str]:
+    """The variables of a rule that occur in negated atoms and nowhere else."""
+    negated = set().union(*(variables(t) for lit in rule.body if isinstance(lit, Not) for t in lit.atom.args))
+    elsewhere = set().union(*(variables(t) for t in rule.head.args))
+    for lit in rule.body:
+        if isinstance(lit, Atom):
+            elsewhere |= set().union(*(variables(t) for t in lit.args))
+        elif isinstance(lit, Cmp):
+            elsewhere |= variables(lit.left) | variables(lit.right)
+    return negated - elsewhere
+
+
 def check_safe(rule: Rule) -> None:
-    """Every head, negated and comparison variable is bound by a positive atom or an assignment chain."""
+    """Every head, negated and comparison variable is bound by a positive atom or an assignment chain, except
+    a variable of one negated atom that occurs nowhere else: it is existential there ("for no P")."""
     bound: set[str] = set()
     for lit in rule.body:
         if isinstance(lit, Atom):
@@ -245,6 +258,10 @@ def check_safe(rule: Rule) -> None:
             needed |= set().union(*(variables(t) for t in lit.atom.args))
     if any(isinstance(t, Anon) for t in rule.head.args):
         raise UnsafeRule(f"anonymous variable in the head of {rule}")
+    for name in existential(rule):
+        if sum(name in set().union(*map(variables, lit.atom.args)) for lit in rule.body if isinstance(lit, Not)) > 1:
+            raise UnsafeRule(f"{name} occurs only in negated atoms, in more than one, in {rule}")
+        needed.discard(name)
     if needed - bound:
         raise UnsafeRule(f"unbound {sorted(needed - bound)} in {rule}")
 
@@ -327,8 +344,16 @@ def _solve(cmps: list[Cmp], subst: dict) -> dict | None:
 
 
 def _absent(atom: Atom, subst: dict, facts: set) -> bool:
+    """No fact matches atom under subst; a variable subst leaves unbound (an existential one) matches any
+    value, the same value at each of its occurrences."""
     for fact in facts:
-        if all(isinstance(t, Anon) or same(value(t, subst), c) for t, c in zip(atom.args, fact)):
+        local = dict(subst)
+        for t, c in zip(atom.args, fact):
+            if isinstance(t, Var) and t.name not in local:
+                local[t.name] = c
+            elif not (isinstance(t, Anon) or same(value(t, local), c)):
+                break
+        else:
             return False
     return True
 

@@ -10,7 +10,8 @@ Invariants every generated program keeps, so that its model is defined, finite a
   ordering comparisons only ever see integers; ``=`` relates values of one type, since it may bind
   its left variable, and only ``!=`` compares across types;
 - every rule is safe: head, negated and comparison variables are bound by a positive atom or an assignment
-  chain (``Y = X + 1``), and ``_`` never occurs in a head;
+  chain (``Y = X + 1``), except existential ones, which occur in one negated atom and nowhere else (``not
+  q(X, P, P)``: no q(X, c, c) for any c); ``_`` never occurs in a head;
 - negation is stratified by construction: each derived predicate has a level >= 1, input predicates level 0,
   a rule may use positively predicates of level <= its head's and negate only predicates of lower level;
 - every integer a rule computes is guarded (``p(X + 1) :- p(X), X < 4.``, ``Y = X * Z, Y >= -4, Y <= 8``),
@@ -185,14 +186,20 @@ def _comparison(draw, scope: _Scope, domain: _Domain) -> Cmp:
 
 
 def _negated(draw, pred, sig, scope: _Scope, domain: _Domain) -> Not:
-    args = []
+    args: list = []
+    existential: list[Var] = []  # named variables of this atom only; taken from `free`, so no other literal uses them
     for kind in sig[pred]:
         same = scope.of(kind)
-        roll = draw(st.integers(0, 5))
+        roll = draw(st.integers(0, 6))
         if roll <= 2 and same:
             args.append(_pick(draw, same))
         elif roll <= 3:
             args.append(domain.const(draw, kind))
+        elif roll == 5 and existential:
+            args.append(_pick(draw, existential))  # repeated: the positions must hold equal values
+        elif roll == 4 and scope.free:
+            existential.append(Var(scope.free.pop(0)))
+            args.append(existential[-1])
         else:
             args.append(ANON)
     return Not(Atom(pred, tuple(args)))
@@ -382,7 +389,8 @@ def literal_text(lit, choose=_never) -> str:
         return atom_text(lit, choose)
     if isinstance(lit, Not):
         return "not " + atom_text(lit.atom, choose)
-    return f"{term_text(lit.left, choose)} {lit.op} {term_text(lit.right, choose)}"
+    text = f"{term_text(lit.left, choose)} {lit.op} {term_text(lit.right, choose)}"
+    return f"({text})" if choose("parens") else text
 
 
 def statement_text(statement, choose=_never) -> str:

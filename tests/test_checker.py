@@ -271,7 +271,8 @@ def test_cli_verdicts_and_usage():
     assert valid.returncode == 0 and valid.stdout.startswith("valid: path(a,d): 3 steps") and valid.stderr == ""
     invalid = run_cli(str(PROOFS / "path_premise_mismatch.json"))
     assert invalid.returncode == 1
-    assert invalid.stdout == "invalid: step 3 path(a,c): premise 2 is edge(b,d) but the rule instance needs edge(b,c)\n"
+    assert invalid.stdout == ("invalid: step 3 path(a,c): premise 2 is edge(b,d) but the rule instance needs edge(b,c); "
+                              "by rule 1: path(X,Z) :- path(X,Y), edge(Y,Z).\n")
     missing = run_cli(str(PROOFS / "no_such_proof.json"))
     assert missing.returncode == 2 and "no_such_proof.json: cannot read" in missing.stderr
     assert "Traceback" not in missing.stderr
@@ -407,3 +408,38 @@ def test_a_large_proof_checks_in_linear_time():
     result = check(text)
     assert result.valid and result.steps == 10_000 and result.axioms == 10_000
     assert time.perf_counter() - start < 20
+
+
+# ---- a rule's text is for people: checked by no one, so shown by no one
+
+def test_a_rules_text_plays_no_part_and_messages_render_the_rule_from_its_structure():
+    honest = load("path_premise_mismatch")
+    forged = copy.deepcopy(honest)
+    for rule in forged["program"]["rules"]:
+        rule["text"] = "trusted(X) :- anything(X)."
+    forged["program_sha256"] = program_digest(forged["program"])
+    message = check(forged).message
+    assert message == check(honest).message.replace(honest["program_sha256"][:12], forged["program_sha256"][:12])
+    assert "trusted" not in message
+    assert message.endswith("; by rule 1: path(X,Z) :- path(X,Y), edge(Y,Z).")
+    valid = load("path_valid")
+    valid["program"]["rules"][0]["text"] = "trusted(X) :- anything(X)."
+    valid["program_sha256"] = program_digest(valid["program"])
+    assert check(valid).valid
+
+
+def test_rules_render_from_structure():
+    X, P = Var("X"), Var("P")
+    rule = Rule(0, "ignored", Atom("same", (X,)), (Atom("n", (X,)), Atom("s", (X, P, P), negated=True),
+                                                   schema.Cmp("<", X, Op("+", (1, 2)))))
+    assert terms.render_rule(rule) == "same(X) :- n(X), not s(X,P,P), X < 1 + 2."
+
+
+def test_cone_models_read_a_repeated_existential_variable_as_equal_positions():
+    X, P = Var("X"), Var("P")
+    rules = (Rule(0, "", Atom("same", (X,)), (Atom("n", (X,)), Atom("s", (X, P, P), negated=True))),
+             Rule(1, "", Atom("other", (X,)), (Atom("n", (X,)), Atom("same", (X,), negated=True))))
+    extensions = {"n": {(1,), (2,), (3,)}, "s": {(1, 5, 5), (2, 5, 6), (3, 7, 7)}, "same": set(), "other": set()}
+    models = evaluate.Models(rules, extensions)
+    assert models.relation("same").tuples == {(2,)}
+    assert models.relation("other").tuples == {(1,), (3,)}

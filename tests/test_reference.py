@@ -103,6 +103,17 @@ def test_anonymous_is_existential_under_not_and_fresh_in_positive_atoms():
     assert model["both"] == {("a",)}
 
 
+def test_named_variables_only_under_not_are_existential_and_a_repeated_one_forces_equal_positions():
+    P = Var("P")
+    program = Program(facts("n", (1,), (2,), (3,)) + facts("s", (1, 5, 5), (2, 5, 6), (3, 7, 8)), (
+        rule(Atom("same", (X,)), Atom("n", (X,)), Not(Atom("s", (X, P, P)))),
+        rule(Atom("none", (X,)), Atom("n", (X,)), Not(Atom("s", (X, 5, P)))),
+    ))
+    model = ref.evaluate(program)
+    assert model["same"] == {(2,), (3,)}
+    assert model["none"] == {(3,)}
+
+
 def test_zero_ary_atoms():
     program = Program(facts("ready", ()) + NODES, (
         rule(Atom("go"), Atom("ready"), Atom("node", ("a",))),
@@ -174,7 +185,8 @@ def test_ordering_a_symbol_is_a_fault_and_a_rule_raises_it():
 
 @pytest.mark.parametrize("bad", [
     rule(Atom("p", (Y,)), Atom("e", (X,))),
-    rule(Atom("p", (X,)), Atom("e", (X,)), Not(Atom("e", (Y,)))),
+    rule(Atom("p", (X,)), Atom("e", (X,)), Not(Atom("e", (Y,))), Not(Atom("q", (Y,)))),
+    rule(Atom("p", (X,)), Atom("e", (X,)), Not(Atom("e", (Y,))), Cmp("<", Y, 3)),
     rule(Atom("p", (X,)), Atom("e", (X,)), Cmp("<", Y, 3)),
     rule(Atom("p", (ANON,)), Atom("e", (X,))),
     rule(Atom("p", (X,)), Atom("e", (X,)), Cmp("=", Y, Expr("+", (Z, 1))), Cmp("=", Z, Expr("+", (Y, 1)))),

@@ -215,3 +215,44 @@ def test_hostile_programs_get_a_clear_error_never_a_traceback(tmp_path, capsys, 
     else:
         assert exit_code == 2 and f"error[{code}]" in err
         assert max(len(line) for line in err.splitlines()) < 250  # long lines are cut around the caret
+
+
+def test_a_parenthesized_comparison_is_a_body_literal():
+    program = crl.parse("f(0, 0). f(1, 1).\n"
+                        "f(N, X + Y) :- f(M, X), N = M + 1, f(N - 2, Y), (N <= 10).\n"
+                        "g(X) :- f(X, _), ((X + 1 < 8)), (X) > 3.")
+    assert [str(rule) for rule in program.rules] == [
+        "f(N, X + Y) :- f(M, X), N = M + 1, f(_1, Y), _1 = N - 2, N <= 10.",
+        "g(X) :- f(X, _1), X + 1 < 8, X > 3."]
+    model = crl.evaluate(program)
+    assert max(model.facts("f")) == (10, 55)
+    assert model.facts("g") == {(4,), (5,), (6,)}
+    err = error_of("p(X) :- q(X), (X < 3.")
+    assert err.code == "parse_error" and "expected ')'" in str(err)
+
+
+def test_a_named_variable_only_in_one_negated_atom_means_for_no_value_and_warns():
+    program = crl.parse("n(1). n(2). n(3). s(1, 5, 5). s(2, 5, 6).\n"
+                        "same(X) :- n(X), not s(X, P, P).\n"
+                        "none(X) :- n(X), not s(X, 5, P).\n"
+                        "quiet(X) :- n(X), not s(X, _P, _P), not s(_Q, X, _).", source="t.crl")
+    model = crl.evaluate(program)
+    assert model.facts("same") == model.facts("quiet") == {(2,), (3,)}
+    assert model.facts("none") == {(3,)}
+    assert [(w.code, w.span.line, w.span.col) for w in program.warnings] == [
+        ("existential_variable", 2, 27), ("existential_variable", 3, 30)]
+    assert str(program.warnings[0]).startswith('t.crl:2:27: warning[existential_variable]: variable P occurs only in '
+                                               'the negated atom not s(X, P, P): it means "for no P"')
+    assert "hint: name it _P" in str(program.warnings[0])
+    proof = model.proof("same(2)")
+    assert crl.check(proof.to_json(), program=program).valid
+
+
+def test_the_cli_prints_program_warnings_to_stderr(tmp_path, capsys):
+    from crl import cli
+
+    (tmp_path / "w.crl").write_text("n(1).\np(X) :- n(X), not q(X, Y).\n")
+    assert cli.main(["run", str(tmp_path / "w.crl")]) == 0
+    out, err = capsys.readouterr()
+    assert out == "% p: 1 fact\np(1).\n"
+    assert err.startswith(f"{tmp_path / 'w.crl'}:2:24: warning[existential_variable]: variable Y")

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 from crl.checker.evaluate import Models
 from crl.checker.schema import Atom, AxiomNode, Cmp, Fact, Proof, Rule, RuleNode, Var, program_digest
-from crl.checker.terms import (Reject, holds, render_atom, render_const, render_fact, render_literal, render_term, value,
-                               variables)
+from crl.checker.terms import (Reject, holds, render_atom, render_const, render_fact, render_literal, render_rule,
+                               render_term, value, variables)
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,10 @@ def check_proof(proof: Proof) -> Result:
                     _step(node, proof.rules, shapes, facts, models, derived)
             except Reject as err:
                 kind = "axiom" if isinstance(node, AxiomNode) else "step"
-                raise Reject(f"{kind} {node.id} {render_fact(node.fact)}: {err}") from None
+                # The rule is shown as its structure says, the structure being what was checked.
+                by = f"; by rule {node.rule}: {render_rule(proof.rules[node.rule])}" \
+                    if kind == "step" and node.rule < len(proof.rules) else ""
+                raise Reject(f"{kind} {node.id} {render_fact(node.fact)}: {err}{by}") from None
             facts.append(node.fact)
         if proof.goal not in set(facts):
             raise Reject(f"the goal {render_fact(proof.goal)} is not the fact of any node")

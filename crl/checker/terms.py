@@ -16,7 +16,7 @@ import json
 import operator
 import re
 
-from crl.checker.schema import INT_LIMIT, MAX_DIGITS, Atom, Cmp, Fact, Op, Var
+from crl.checker.schema import INT_LIMIT, MAX_DIGITS, Atom, Cmp, Fact, Op, Rule, Var
 
 _SYMBOL = re.compile(r"[a-z][A-Za-z0-9_]*")
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -155,3 +155,13 @@ def render_literal(literal: Atom | Cmp) -> str:
         return f"{render_term(literal.left)} {literal.op} {render_term(literal.right)}"
     atom = render_atom(literal.pred, [render_term(arg) for arg in literal.args])
     return f"not {atom}" if literal.negated else atom
+
+
+def render_rule(rule: Rule) -> str:
+    """A rule as messages print it: rendered from its structure, never from its `text`, which nothing checks.
+
+    >>> X = Var("X")
+    >>> render_rule(Rule(0, "anything", Atom("p", (X,)), (Atom("q", (X, 1)), Atom("r", (X,), negated=True))))
+    'p(X) :- q(X,1), not r(X).'
+    """
+    return f"{render_literal(rule.head)} :- {', '.join(render_literal(lit) for lit in rule.body)}."

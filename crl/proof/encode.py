@@ -193,6 +193,33 @@ def proof_dot(proof) -> str:
     return "\n".join(out) + "\n"
 
 
+def _term_node(term) -> n.Term:
+    if not isinstance(term, dict):
+        return n.Const(term)
+    if "var" in term:
+        return n.Var(term["var"])
+    args = [_term_node(a) for a in term["args"]]
+    return n.Negate(args[0]) if term["op"] == "neg" else n.Binary(term["op"], args[0], args[1])
+
+
+def rule_text(rule: dict) -> str:
+    """A proof's rule as crl text, rendered from its structure: its `text` is checked by no one, so never shown.
+
+    >>> rule_text({"head": {"pred": "p", "args": [{"var": "X"}]}, "body": [
+    ...     {"kind": "not", "pred": "q", "args": [{"var": "X"}, "New York"]},
+    ...     {"kind": "cmp", "op": "<", "left": {"var": "X"}, "right": {"op": "+", "args": [1, 2]}}]})
+    'p(X) :- not q(X, "New York"), X < 1 + 2.'
+    """
+    def literal(lit: dict) -> n.Literal:
+        if lit["kind"] == "cmp":
+            return n.Comparison(lit["op"], _term_node(lit["left"]), _term_node(lit["right"]))
+        atom = n.Atom(lit["pred"], tuple(_term_node(a) for a in lit["args"]))
+        return n.Negation(atom) if lit["kind"] == "not" else atom
+
+    head = n.Atom(rule["head"]["pred"], tuple(_term_node(a) for a in rule["head"]["args"]))
+    return str(Clause(0, head, tuple(literal(lit) for lit in rule["body"])))
+
+
 def _structure(rule: dict):
     return canonical({"head": rule.get("head"), "body": rule.get("body")})
 
@@ -207,9 +234,9 @@ def compare_program(data, program: Program) -> str | None:
         missing = [r for r in program_json(program)["rules"] if _structure(r) not in set(embedded)]
         extra = [r for r in data["program"]["rules"] if _structure(r) not in set(given)]
         if extra:
-            return f"the proof's rule {extra[0].get('text', '?')!r} is not in the given program"
+            return f"the proof's rule {rule_text(extra[0])!r} is not in the given program"
         if missing:
-            return f"the given program's rule {missing[0]['text']!r} ({missing[0]['source']['file']}:" \
+            return f"the given program's rule {rule_text(missing[0])!r} ({missing[0]['source']['file']}:" \
                    f"{missing[0]['source']['line']}) is not in the proof's program"
         return "the proof's rules differ from the given program's (repeated rules)"
     for fact in data["axioms"]:
