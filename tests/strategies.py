@@ -190,14 +190,14 @@ def _negated(draw, pred, sig, scope: _Scope, domain: _Domain) -> Not:
     existential: list[Var] = []  # named variables of this atom only; taken from `free`, so no other literal uses them
     for kind in sig[pred]:
         same = scope.of(kind)
-        roll = draw(st.integers(0, 6))
+        roll = draw(st.integers(0, 7))
         if roll <= 2 and same:
             args.append(_pick(draw, same))
         elif roll <= 3:
             args.append(domain.const(draw, kind))
         elif roll == 5 and existential:
             args.append(_pick(draw, existential))  # repeated: the positions must hold equal values
-        elif roll == 4 and scope.free:
+        elif 4 <= roll <= 5 and scope.free:
             existential.append(Var(scope.free.pop(0)))
             args.append(existential[-1])
         else:
