@@ -34,7 +34,10 @@ def _exit_table() -> str:
 
 
 def _load(paths):
-    return api.load(*paths)
+    program = api.load(*paths)
+    for warning in program.warnings:
+        print(warning, file=sys.stderr)
+    return program
 
 
 def _output(path: str | None) -> str | None:
