@@ -116,11 +116,20 @@ def render_const(const) -> str:
     """`a`, `"New York"`, `3`: lowercase identifiers bare, other symbols JSON-quoted."""
     if type(const) is int:
         return str(const)
-    return const if _SYMBOL.fullmatch(const) else json.dumps(const, ensure_ascii=False)
+    return const if _SYMBOL.fullmatch(const) else _quoted(const)
 
 
 def render_name(name: str) -> str:
-    return name if _NAME.fullmatch(name) else json.dumps(name, ensure_ascii=False)
+    return name if _NAME.fullmatch(name) else _quoted(name)
+
+
+# JSON quoting escapes C0 controls; these too, so that a message never moves a terminal's cursor
+# or reorders what it shows: DEL, C1 controls, line and paragraph separators, bidirectional controls.
+_UNSAFE = re.compile("[\x7f-\x9f\u061c\u200e\u200f\u2028-\u202e\u2066-\u2069]")
+
+
+def _quoted(text: str) -> str:
+    return _UNSAFE.sub(lambda m: f"\\u{ord(m.group()):04x}", json.dumps(text, ensure_ascii=False))
 
 
 def render_atom(pred: str, rendered_args: list) -> str:

@@ -27,13 +27,26 @@ def format_value(value: Value) -> str:
 
     >>> format_value("a"), format_value("New York"), format_value(-3)
     ('a', '"New York"', '-3')
+    >>> print(format_value('tab\\there, "quoted", \\x1b[2J'))
+    "tab\\there, \\"quoted\\", \\u{1b}[2J"
     """
     if isinstance(value, int):
         return str(value)
     if _BARE_SYMBOL.match(value) and value not in RESERVED:
         return value
-    escaped = value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\t", "\\t")
-    return f'"{escaped}"'
+    return '"' + _ESCAPED.sub(_escape, value) + '"'
+
+
+# Characters written as escapes, so that printing a symbol never moves a terminal's cursor or
+# reorders what it shows: control characters (C0, DEL, C1), line and paragraph separators,
+# and bidirectional controls. `\u{HEX}` reads back as the same character.
+_ESCAPED = re.compile('[\\\\"\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u2028-\u202e\u2066-\u2069]')
+_ESCAPES = {"\\": "\\\\", '"': '\\"', "\n": "\\n", "\t": "\\t", "\r": "\\r"}
+
+
+def _escape(match: re.Match) -> str:
+    ch = match.group()
+    return _ESCAPES.get(ch) or f"\\u{{{ord(ch):x}}}"
 
 
 def formatter():

@@ -92,21 +92,35 @@ def _integer(digits: str, span: Span) -> int:
     return int(digits)
 
 
-def _unescape(literal: str) -> str:
+def _unescape(literal: str, span: Span | None = None) -> str:
+    """The text of a quoted literal: `\\n \\t \\r \\" \\\\` and `\\u{HEX}` (a code point) are escapes;
+    any other `\\c` is `c`."""
     body = literal[1:-1]
     if "\\" not in body:
         return body
     out, i = [], 0
-    table = {"n": "\n", "t": "\t", '"': '"', "\\": "\\"}
+    table = {"n": "\n", "t": "\t", "r": "\r", '"': '"', "\\": "\\"}
     while i < len(body):
         ch = body[i]
-        if ch == "\\" and i + 1 < len(body):
+        if ch == "\\" and body.startswith("u{", i + 1):
+            end = body.find("}", i + 3)
+            digits = body[i + 3:end] if end > 0 else ""
+            code = int(digits, 16) if 0 < len(digits) <= 6 and all(c in _HEX for c in digits) else -1
+            if not (0 <= code <= 0x10FFFF) or 0xD800 <= code <= 0xDFFF:
+                raise ParseError(f"bad escape in {literal[:40]}: \\u{{...}} takes the hex code of a character",
+                                 span, hint='write e.g. "\\u{1b}" for ESC or "\\u{e9}" for é')
+            out.append(chr(code))
+            i = end + 1
+        elif ch == "\\" and i + 1 < len(body):
             out.append(table.get(body[i + 1], body[i + 1]))
             i += 2
         else:
             out.append(ch)
             i += 1
     return "".join(out)
+
+
+_HEX = frozenset("0123456789abcdefABCDEF")
 
 
 @v_args(meta=True, inline=True)
@@ -146,7 +160,7 @@ class _ToNodes(Transformer):
         return n.Query(body, self._span(meta), self._text(meta))
 
     def include(self, meta, path):
-        return n.Include(_unescape(path), self._span(meta))
+        return n.Include(_unescape(path, self._tok(path)), self._span(meta))
 
     def grid(self, meta, token):
         text = str(token)
@@ -162,7 +176,7 @@ class _ToNodes(Transformer):
         return n.GridBlock(map_text, origin, self._span(meta))
 
     def legend(self, meta, _keyword, char, pred):
-        return n.Legend(_unescape(char), pred.pred, self._span(meta))
+        return n.Legend(_unescape(char, self._tok(char)), pred.pred, self._span(meta))
 
     def body(self, meta, *literals):
         return tuple(literals)
@@ -197,7 +211,7 @@ class _ToNodes(Transformer):
         return n.Const(sys.intern(str(token)), self._tok(token))
 
     def string(self, meta, token):
-        return n.Const(sys.intern(_unescape(str(token))), self._tok(token))
+        return n.Const(sys.intern(_unescape(str(token), self._tok(token))), self._tok(token))
 
     def integer(self, meta, token):
         return n.Const(_integer(str(token), self._tok(token)), self._tok(token))
