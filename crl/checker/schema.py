@@ -190,6 +190,12 @@ def _proof(data) -> Proof:
         raise ProofFormatError(f"program_sha256: expected a sha256 digest (64 lowercase hex digits), got "
                                f"{_describe(sha)}")
     extensions = _fields(data["extensions"], "extensions", ())
+    arities = _arities(rules)
+    for pred, tuples in extensions.items():
+        for i, args in _items(tuples, _key("extensions", pred)):
+            if isinstance(args, list) and pred in arities and len(args) != arities[pred]:
+                raise ProofFormatError(f"{_key('extensions', pred)}[{i}]: {len(args)} arguments, but the rules use "
+                                       f"{pred} with {arities[pred]}")
     return Proof(
         goal=_fact(data["goal"], "goal"),
         program=program,
@@ -200,6 +206,15 @@ def _proof(data) -> Proof:
                     for pred, tuples in extensions.items()},
         nodes=tuple(_node(value, f"nodes[{i}]", i) for i, value in _items(data["nodes"], "nodes")),
     )
+
+
+def _arities(rules: tuple) -> dict:
+    """The number of arguments each predicate has where the rules use it (the first use, if they disagree)."""
+    arities: dict = {}
+    for rule in rules:
+        for atom in (rule.head, *(lit for lit in rule.body if isinstance(lit, Atom))):
+            arities.setdefault(atom.pred, len(atom.args))
+    return arities
 
 
 def _rule(value, path: str, index: int) -> Rule:
