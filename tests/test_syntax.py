@@ -258,3 +258,13 @@ def test_the_cli_prints_program_warnings_to_stderr(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert out == "% p: 1 fact\np(1).\n"
     assert err.startswith(f"{tmp_path / 'w.crl'}:2:24: warning[existential_variable]: variable Y")
+
+
+def test_a_brace_inside_a_map_row_is_reported_at_the_brace():
+    with pytest.raises(crl.CrlError) as info:
+        crl.parse("grid {\n#S.#\n#.}G#\n####\n}\n")
+    err = info.value
+    assert (err.span.line, err.span.col) == (3, 3) and "cannot stand in a map row" in err.message
+    with pytest.raises(crl.CrlError) as info:  # a closing brace on its own line is not taken for one in a row
+        crl.parse("grid {\n#S.G#\n}\np(a) q.\n")
+    assert "unexpected 'q'" in info.value.message

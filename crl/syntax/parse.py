@@ -346,6 +346,24 @@ def parse_text(text: str, source: str | Source = "inline") -> n.Module:
     return n.Module(src.name, tuple(items))
 
 
+_GRID_BLOCK = re.compile(r"grid[ \t]*\{[^}]*\}")
+
+
+def _brace_in_map_row(text: str, pos: int) -> int | None:
+    """The offset of a grid block's closing '}' when it stands after a map row's characters on the line of
+    the error at `pos`: the map went on past it, and the error is the rest of that row."""
+    line_start = text.rfind("\n", 0, pos) + 1
+    for block in _GRID_BLOCK.finditer(text, 0, pos):
+        brace = block.end() - 1
+        if block.start() < line_start <= brace < pos and text[line_start:brace].strip():
+            return brace
+    return None
+
+
+def _respan(span: Span, source: Source) -> Span:
+    return Span(source, span.line, span.col, span.end_line, span.end_col)
+
+
 def _parse_error(exc: lark.exceptions.UnexpectedInput, src: Source, text: str) -> ParseError:
     # Offsets are into `text`, which has the same lines as the source (plain facts blanked, and
     # never the line of the error): positions are read from it, the excerpt and hint from the source.
@@ -372,6 +390,11 @@ def _parse_error(exc: lark.exceptions.UnexpectedInput, src: Source, text: str) -
         end = pos + 1
     span = span_of(src, pos, min(end, len(src.text)) if src.text else pos)
     span, src = Span(original, span.line, span.col, span.end_line, span.end_col), original
+    brace = _brace_in_map_row(src.text, pos)
+    if brace is not None:
+        return ParseError("'}' ends a grid block, so it cannot stand in a map row", _respan(span_of(src, brace, brace + 1), original),
+                          hint="map rows use '#', '.', letters, digits and legend characters; put '}' on its own "
+                               "line after the last row")
     message = f"unexpected {found}"
     if expected:
         message += f"; expected {_expected(expected)}"
