@@ -1,19 +1,29 @@
 """One relation's tuples through the semi-naive life cycle, with its hash indexes.
 
-Owns: `Relation`. Does not own: what is derived (compiled rules write into `new`).
+Owns: `Relation`, and every change of its `facts` and indexes: `add_inputs`, `advance`
+(evaluation), `insert` and `discard` (incremental maintenance). Does not own: what is derived
+(compiled rules, crl/engine/compile.py, write candidates into `new` and only read the rest).
 
 Life cycle (as in datafrog's Variable): compiled rules put candidate tuples into `new`, each
 mapped to its provenance; `advance()` moves `new` into `facts` and makes it the `delta`, so a
 tuple is `new` -> `delta` -> stable in `facts`. Input relations simply never get `new` tuples.
 
-Invariants:
-- `delta` is a subset of `facts` (the tuples first derived in the last iteration), and
-  `new` is disjoint from `facts` (rules test `t not in facts` before writing).
+Invariants, always:
 - `facts[t]` is the provenance of `t`: None for an input fact, else `(rule id, premise, ...)`,
   the premises being the tuples matched by the rule's positive body atoms in body order.
-  The first derivation of a tuple is kept: later ones never overwrite it.
 - every index holds exactly `facts`, keyed by the values at its positions (a bare value for
-  one position, a tuple for several).
+  one position, a tuple for several); a bucket is a dict used as an ordered set, so a tuple
+  leaves it in O(1) and its tuples are iterated in the order they were indexed.
+
+Under evaluation (crl/engine/evaluate.py), which only calls `add_inputs` and `advance`:
+- `delta` is a subset of `facts` (the tuples first derived in the last iteration), and
+  `new` is disjoint from `facts` (rules test `t not in facts` before writing).
+- the first derivation of a tuple is kept: a later one never overwrites it, which is what
+  makes it a derivation of minimal height within its layer.
+
+Under incremental maintenance (crl/engine/maintain.py), which calls `insert` and `discard`:
+- tuples leave `facts`, and a kept tuple's provenance may be replaced by another derivation
+  of the same rank (maintain.py says which); `delta` and `new` are not used.
 """
 
 from __future__ import annotations
@@ -33,7 +43,7 @@ class Relation:
         self.facts: dict[tuple, tuple | None] = {}
         self.delta: dict[tuple, tuple | None] = {}
         self.new: dict[tuple, tuple | None] = {}
-        self.indexes: dict[tuple[int, ...], dict] = {}
+        self.indexes: dict[tuple[int, ...], dict[object, dict[tuple, None]]] = {}
         self._keys: dict[tuple[int, ...], itemgetter] = {}
 
     def __len__(self) -> int:
@@ -60,29 +70,23 @@ class Relation:
             key = itemgetter(*positions)
             self.indexes[positions] = idx
             self._keys[positions] = key
-            for row in self.facts:
-                k = key(row)
-                bucket = idx.get(k)
-                if bucket is None:
-                    idx[k] = [row]
-                else:
-                    bucket.append(row)
+            self._index_rows(idx, key, self.facts)
         return idx
 
     def insert(self, row: tuple, provenance) -> None:
-        """Add one tuple (or replace its provenance), keeping every index; for incremental maintenance."""
+        """Add one tuple, or replace the provenance of one already there, keeping every index."""
         if row not in self.facts:
             self._index_one(row)
         self.facts[row] = provenance
 
     def discard(self, row: tuple) -> None:
-        """Remove one tuple and its index entries, if present; for incremental maintenance."""
+        """Remove one tuple and its index entries, if present: O(1) per index."""
         if self.facts.pop(row, _ABSENT) is _ABSENT:
             return
         for positions, idx in self.indexes.items():
             k = self._keys[positions](row)
             bucket = idx[k]
-            bucket.remove(row)
+            del bucket[row]
             if not bucket:
                 del idx[k]
 
@@ -91,9 +95,20 @@ class Relation:
             k = self._keys[positions](row)
             bucket = idx.get(k)
             if bucket is None:
-                idx[k] = [row]
+                idx[k] = {row: None}
             else:
-                bucket.append(row)
+                bucket[row] = None
+
+    @staticmethod
+    def _index_rows(idx: dict, key: itemgetter, rows) -> None:
+        get = idx.get
+        for row in rows:
+            k = key(row)
+            bucket = get(k)
+            if bucket is None:
+                idx[k] = {row: None}
+            else:
+                bucket[row] = None
 
     def advance(self) -> bool:
         """Make the tuples derived in this iteration the delta; report whether there were any."""
@@ -104,15 +119,7 @@ class Relation:
             return False
         self.facts.update(new)
         for positions, idx in self.indexes.items():
-            key = self._keys[positions]
-            get = idx.get
-            for row in new:
-                k = key(row)
-                bucket = get(k)
-                if bucket is None:
-                    idx[k] = [row]
-                else:
-                    bucket.append(row)
+            self._index_rows(idx, self._keys[positions], new)
         self.delta = new
         self.new = {}
         return True
