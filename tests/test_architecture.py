@@ -2,7 +2,9 @@
 
 errors <- syntax <- program <- engine <- proof <- planning <- api <- cli, with grid below
 program and beside planning, and output (writing files and stdout) just above errors; the
-checker imports nothing from crl but itself; the CLI reaches everything through the api.
+collector's pause (crl/collector.py) sits beside errors, at the bottom, for the two layers
+that build tuples in bulk (grid and engine); the checker imports nothing from crl but itself;
+the CLI reaches everything through the api.
 """
 
 from __future__ import annotations
@@ -17,11 +19,12 @@ ROOT = Path(__file__).resolve().parents[1] / "crl"
 
 ALLOWED = {
     "errors": set(),
+    "collector": set(),
     "output": {"errors"},
     "syntax": {"errors"},
-    "grid": {"errors"},
+    "grid": {"errors", "collector"},
     "program": {"errors", "syntax", "grid"},
-    "engine": {"errors", "syntax", "program"},
+    "engine": {"errors", "collector", "syntax", "program"},
     "proof": {"errors", "syntax", "program", "engine"},
     "planning": {"errors", "syntax", "program", "engine", "proof", "grid", "checker", "output"},
     "checker": set(),
@@ -95,3 +98,6 @@ def test_the_enforcer_can_fail():
     assert violations("cli", "from crl import api, __version__\nimport crl.errors\n", "cli.py") == \
         ["cli.py:1: cli must not import crl.__version__"]
     assert violations("engine", "from . import joins\n", "e.py") == ["e.py:1: a relative import; name the module"]
+    assert violations("engine", "from crl import collector\n", "e.py") == []
+    assert violations("collector", "from crl.errors import Span\n", "c.py") == ["c.py:1: collector must not import crl.errors"]
+    assert violations("checker", "from crl import collector\n", "k.py") == ["k.py:1: checker must not import crl.collector"]

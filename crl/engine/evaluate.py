@@ -9,16 +9,19 @@ Why the first derivation is a proof of minimal height: in iteration i a rule onl
 at least one premise first derived in iteration i-1 (or, in iteration 1, with premises from
 lower layers and input facts), so a tuple first appears in the iteration equal to the height
 of its shortest derivation within its layer, and `Relation` keeps the first provenance
-written. No Python recursion depends on the data: everything here is loops.
+written. No Python recursion depends on the data: everything here is loops, run with the
+cyclic garbage collector paused (crl/collector.py).
+
+Does not own: the relations' life cycle (relation.py), the generated joins (compile.py), nor
+keeping a model up to date as its facts change (maintain.py).
 """
 
 from __future__ import annotations
 
-import gc
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 
+from crl import collector
 from crl.engine.compile import Compiled, _never, compile_variant
 from crl.engine.model import Model
 from crl.engine.relation import Relation
@@ -85,26 +88,8 @@ def evaluate(program: Program, *, proofs: bool = True, stop_when: str | None = N
     >>> sorted(model.facts("p"))
     [(1, 2), (1, 3), (2, 3)]
     """
-    with _collector_paused():
+    with collector.paused():
         return _evaluate(program, proofs, stop_when, goals, set(history), model_type)
-
-
-@contextmanager
-def _collector_paused():
-    """Pause Python's cyclic garbage collector while tuples are derived by the million.
-
-    Every tuple allocated counts toward a collection, and full collections walk the whole
-    growing heap again and again: measured here at 35-40% of the time on large fixpoints.
-    Nothing the engine builds can be part of a reference cycle (tuples of ints, strings and
-    other tuples), so reference counting frees everything there is to free.
-    """
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], model_type) -> Model:

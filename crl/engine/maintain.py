@@ -41,8 +41,9 @@ from __future__ import annotations
 import heapq
 from collections import Counter
 
+from crl import collector
 from crl.engine.compile import compile_probe
-from crl.engine.evaluate import _collector_paused, evaluate
+from crl.engine.evaluate import evaluate
 from crl.engine.model import Model
 from crl.engine.relation import Relation
 from crl.errors import UsageError
@@ -73,7 +74,7 @@ class Maintained:
         layers = [layer for layer in program.strata.layers
                   if self.scope is None or layer.predicates & self.scope]
         derived = {pred for layer in layers for pred in layer.predicates}
-        with _collector_paused():
+        with collector.paused():
             kept = [p for p in derived if self.scope is None or p in self.scope]
             first = evaluate(program, goals=goals, stop_when=stop_when, history=kept)
             self.relations: dict[str, Relation] = dict(first._relations)
@@ -120,7 +121,7 @@ class Maintained:
         return self.model
 
     def _repair(self, changes) -> None:
-        with _collector_paused():
+        with collector.paused():
             pure = {pred: d for pred, d in changes.items() if pred not in self.program.derived()}
             # Input facts of predicates no rule derives change their relation directly; the old
             # state is restored around each layer's probes of lost derivations (see _Layer.update).

@@ -13,11 +13,10 @@ span of their row, so a 1000 x 1000 map needs a thousand spans, not a million).
 from __future__ import annotations
 
 import dataclasses
-import gc
 import re
 from collections.abc import Iterable
-from contextlib import contextmanager
 
+from crl import collector
 from crl.errors import Span, WorldError
 from crl.grid.world import Cell, World
 
@@ -75,7 +74,7 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None) -> Wor
     spans: dict[Cell, Span] = {}
     row_spans: list[Span] = []
     start: Cell | None = None
-    with _bulk():
+    with collector.paused():
         for y, row in enumerate(rows):
             i = first + y
             line, col = line_col(i)
@@ -187,7 +186,7 @@ def _cell_facts(world: World, preds: list[str], row_span) -> list[tuple[str, tup
     door_xs: dict[int, set[int]] = {}
     for x, y in world.doors:
         door_xs.setdefault(y, set()).add(x)
-    with _bulk():
+    with collector.paused():
         for y, row in enumerate(world.drawing):
             span = row_span(y)
             if wall is not None:
@@ -201,22 +200,6 @@ def _cell_facts(world: World, preds: list[str], row_span) -> list[tuple[str, tup
                 doors = door_xs.get(y, ())
                 floor.extend([("floor", (x, y), span) for x in xs if x not in doors])
     return [fact for pred in preds for fact in by_pred[pred]]
-
-
-@contextmanager
-def _bulk():
-    """Pause the cyclic garbage collector while building many small acyclic tuples.
-
-    Appending a million fact tuples triggers a full collection again and again, which
-    costs more than building them; none of them can be part of a reference cycle.
-    """
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def relations(world: World, preds: Iterable[str] | None = None) -> dict[str, list[tuple]]:
