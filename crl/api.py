@@ -18,6 +18,7 @@ what a command line names and give back data or text; `write` (crl.output) write
 from __future__ import annotations
 
 import dataclasses
+import functools
 from pathlib import Path
 
 from crl import __version__
@@ -46,6 +47,11 @@ def load(*paths: str | Path) -> Program:
 class Model(_EngineModel):
     """An evaluated program: relations, queries, and proofs of any derived fact."""
 
+    @functools.cached_property
+    def lemmas(self) -> dict:
+        """The proof steps this model's proofs have built, by fact (`crl.proof.Lemmas`): none is built twice."""
+        return {}
+
     def proof(self, atom: str):
         """The proof of a ground atom, or of the answer to a query atom with the smallest proof.
 
@@ -54,14 +60,14 @@ class Model(_EngineModel):
         """
         from crl.proof import prove
 
-        proofs = prove(self, atom, every=False)
+        proofs = prove(self, atom, every=False, lemmas=self.lemmas)
         return proofs[0]
 
     def all_proofs(self, atom: str) -> list:
         """A proof of every answer of a query atom, smallest first."""
         from crl.proof import prove
 
-        return prove(self, atom, every=True)
+        return prove(self, atom, every=True, lemmas=self.lemmas)
 
 
 def evaluate(program: Program, *, proofs: bool = True, stop_when: str | None = None, goals=None) -> Model:

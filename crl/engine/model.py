@@ -1,7 +1,9 @@
 """The result of evaluation: every relation with its tuples and their provenance.
 
 Owns: `Model`, the library's read side: `facts`, `relations`, `query`, `contains`, and
-access to the provenance that crl/proof turns into proofs. Does not own: proofs themselves.
+access to the provenance that crl/proof turns into proofs. Does not own: proofs themselves,
+nor what the proof layer caches about them (crl/proof/extract.py's `Lemmas`, owned by whoever
+extracts proofs, such as `crl.api.Model`).
 """
 
 from __future__ import annotations
@@ -58,7 +60,6 @@ class Model:
         self.complete = complete
         self.stats = stats
         self.scope: frozenset[str] | None = None  # the derived predicates evaluated, when restricted
-        self.lemmas: dict = {}  # proof steps built so far, by fact (crl/proof/extract.py fills it)
 
     def relation(self, pred: str) -> Relation | None:
         return self._relations.get(pred)

@@ -2,7 +2,9 @@
 
 Owns: `Replanner`: plan once, keeping the search as a maintained model (crl/engine/maintain.py);
 after an edit of some cells, turn the edit into the grid facts it adds and removes, update the
-model, and read the new plan off it.
+model, and read the new plan off it. It owns its `Lemmas` (the proof steps built so far,
+crl/proof/extract.py), which it passes to every extraction, and its own copy of the edited
+program; the `Maintained` search owns the program it keeps up to date, which is not touched here.
 
 Why that is exact and cheap. The search is semi-naive evaluation of the dynamics stopped at
 the first `plan_goal`; a state's rank in it is its breadth-first distance, and the maintained
@@ -17,13 +19,14 @@ simulator) costs its length, as it does from scratch.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import time
 
 from crl.engine.maintain import Maintained
 from crl.grid import Simulator, changed_facts, redraw
 from crl.program import Program
-from crl.proof import Proof
+from crl.proof import Lemmas, Proof
 from crl.syntax import nodes as n
 
 from crl.planning.plan import Plan, plan_of_model, with_rules, world_of
@@ -40,7 +43,7 @@ class Replanner:
 
     def __init__(self, program: Program):
         self.world = world_of(program)
-        self._lemmas: dict = {}
+        self._lemmas: Lemmas = {}
         self._proved: set = set()
         self._proved_for = None
         self.plan: Plan | None = None
@@ -63,7 +66,7 @@ class Replanner:
         t0 = time.perf_counter()
         self._maintained.update(add=add, remove=remove)
         self.search_seconds = time.perf_counter() - t0
-        program = self._maintained.program
+        program = copy.copy(self._maintained.program)  # the same rules and facts, with the edited map
         program.world = world
         program.items = _redrawn(self.program.items, world)
         self.program, self.world = program, world
@@ -85,8 +88,7 @@ class Replanner:
             return plan
         # Lemmas of the previous world stay valid for every fact whose derivation is unchanged;
         # extraction checks that for each one it reuses.
-        model.lemmas = self._lemmas
-        return plan_of_model(self.program, model, started)
+        return plan_of_model(self.program, model, started, self._lemmas)
 
     def _still_proved(self, previous: Plan, model) -> bool:
         goal = previous.proof.goal

@@ -21,7 +21,7 @@ from crl.engine import evaluate
 from crl.errors import UsageError, WorldError
 from crl.grid import MOVES, Replay, Simulator, World
 from crl.program import Program
-from crl.proof import Proof, extract
+from crl.proof import Lemmas, Proof, extract
 from crl.syntax.nodes import format_fact
 
 Cell = tuple[int, int]
@@ -81,12 +81,14 @@ def plan(program: Program) -> Plan:
     return plan_of_model(program, model, started)
 
 
-def plan_of_model(program: Program, model, started: float) -> Plan:
-    """The plan a search over states (stopped at the first `plan_goal`) found, replayed; or why there is none."""
+def plan_of_model(program: Program, model, started: float, lemmas: Lemmas | None = None) -> Plan:
+    """The plan a search over states (stopped at the first `plan_goal`) found, replayed; or why there is none.
+
+    `lemmas`: proof steps built earlier (crl/proof/extract.py), reused where still valid."""
     world = with_rules(world_of(program), model)
     goals = sorted(model.facts("plan_goal"))
     if goals:
-        result = read_model_plan(world, model, goals)
+        result = read_model_plan(world, model, goals, lemmas)
         result.replay = Simulator(world).replay(result.moves)
     else:
         result = Plan(world, False, explanation=explain_unsolvable(program, world))
@@ -95,9 +97,10 @@ def plan_of_model(program: Program, model, started: float) -> Plan:
     return result
 
 
-def read_model_plan(world: World, model, goals) -> Plan:
+def read_model_plan(world: World, model, goals, lemmas: Lemmas | None = None) -> Plan:
     """The plan of the `plan_goal` fact with the lowest proof (several may be derived together)."""
-    proofs = [extract(model, "plan_goal", goal) for goal in goals]
+    lemmas = {} if lemmas is None else lemmas
+    proofs = [extract(model, "plan_goal", goal, lemmas) for goal in goals]
     best = min(proofs, key=lambda proof: (proof.height, proof.goal.args))
     return read_plan(world, best)
 

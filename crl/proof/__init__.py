@@ -6,7 +6,7 @@ from crl.errors import UsageError
 from crl.proof.encode import compare_program, program_digest, program_json, proof_json
 from dataclasses import dataclass
 
-from crl.proof.extract import Node, Proof, extract, extract_into, instantiate
+from crl.proof.extract import Lemmas, Node, Proof, extract, extract_into, instantiate
 from crl.syntax import nodes as n
 
 
@@ -57,16 +57,18 @@ def matching_facts(model, atom: n.Atom) -> list[tuple]:
     return sorted(out, key=str)
 
 
-def prove(model, text: str, *, every: bool = False) -> list[Proof]:
+def prove(model, text: str, *, every: bool = False, lemmas: Lemmas | None = None) -> list[Proof]:
     """Proofs of the facts matching the goal atom: the smallest one, or (every=True) all, smallest first.
 
+    `lemmas`: the steps built by earlier proofs in this model (extract.py), filled in turn.
     Raises UsageError with code `not_derivable` when nothing matches.
     """
     atom = goal_atom(text)
     rows = matching_facts(model, atom)
     if not rows:
         raise UsageError(f"{atom} is not derivable from the program", code="not_derivable")
-    proofs = [extract(model, atom.pred, row) for row in rows]
+    lemmas = {} if lemmas is None else lemmas
+    proofs = [extract(model, atom.pred, row, lemmas) for row in rows]
     proofs.sort(key=len)
     return proofs if every else proofs[:1]
 
@@ -97,13 +99,14 @@ class ChainProof:
         return "\n".join(lines) + "\n\n" + self.proof.to_text()
 
 
-def prove_chain(model, goals: list[str]) -> ChainProof:
+def prove_chain(model, goals: list[str], lemmas: Lemmas | None = None) -> ChainProof:
     """Prove goals in order, each with what the earlier ones established, as one DAG.
 
     Gamma0 |- G1 -> Gamma1 |- G2 -> ... : goal i's steps reuse, as lemmas, every fact an earlier
     goal's proof already holds, so each shared subproof appears once. For a goal with
     variables, the answer with the fewest new steps is taken.
     """
+    lemmas = {} if lemmas is None else lemmas
     index: dict[tuple, int] = {}
     nodes: list[Node] = []
     segments: list[Segment] = []
@@ -115,7 +118,7 @@ def prove_chain(model, goals: list[str]) -> ChainProof:
         best = None
         for args in rows:
             trial_index, trial_nodes = dict(index), list(nodes)
-            extract_into(model, atom.pred, args, trial_index, trial_nodes)
+            extract_into(model, atom.pred, args, trial_index, trial_nodes, lemmas)
             if best is None or len(trial_nodes) < len(best[2]):
                 best = (args, trial_index, trial_nodes)
         args, index, added = best
@@ -131,5 +134,5 @@ def prove_chain(model, goals: list[str]) -> ChainProof:
     return ChainProof(proof, segments)
 
 
-__all__ = ["ChainProof", "Node", "Proof", "Segment", "extract_into", "prove_chain", "compare_program", "extract", "goal_atom", "instantiate", "matching_facts", "program_digest",
+__all__ = ["ChainProof", "Lemmas", "Node", "Proof", "Segment", "extract_into", "prove_chain", "compare_program", "extract", "goal_atom", "instantiate", "matching_facts", "program_digest",
            "program_json", "proof_json", "prove"]

@@ -4,6 +4,9 @@ Owns: encoding a program's rules as structured data with its sha256 digest, enco
 `Proof` with the axioms and negated extensions it relies on, the text and dot renderings,
 and `compare_program` (does a proof's embedded program equal a given one?).
 
+Also owns the cache of each program's encoded rules and their digest, kept here (not on the
+program) while the program lives: a program's rules do not change once it is built.
+
 Invariant: nothing here decides validity; the checker (crl/checker) re-derives everything
 from the JSON alone. The digest is sha256 of the canonical JSON of "program":
 sorted keys, no whitespace, UTF-8.
@@ -14,6 +17,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import weakref
 
 from crl.program import Program
 from crl.program.clauses import Clause
@@ -54,11 +58,15 @@ def rule_json(clause: Clause) -> dict:
     }
 
 
+_ENCODED: weakref.WeakKeyDictionary[Program, dict] = weakref.WeakKeyDictionary()  # program -> its "program" JSON
+_DIGESTS: weakref.WeakKeyDictionary[Program, str] = weakref.WeakKeyDictionary()   # program -> its sha256
+
+
 def program_json(program: Program) -> dict:
-    cached = program.__dict__.get("_program_json")
+    """A program's rules as the proof format's "program" object; shared, so copy it before editing."""
+    cached = _ENCODED.get(program)
     if cached is None:
-        cached = {"rules": [rule_json(clause) for clause in program.rules]}
-        program.__dict__["_program_json"] = cached
+        cached = _ENCODED[program] = {"rules": [rule_json(clause) for clause in program.rules]}
     return cached
 
 
@@ -71,10 +79,9 @@ def digest(program_data: dict) -> str:
 
 
 def program_digest(program: Program) -> str:
-    cached = program.__dict__.get("_program_digest")
+    cached = _DIGESTS.get(program)
     if cached is None:
-        cached = digest(program_json(program))
-        program.__dict__["_program_digest"] = cached
+        cached = _DIGESTS[program] = digest(program_json(program))
     return cached
 
 

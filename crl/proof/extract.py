@@ -4,9 +4,20 @@ Owns: `Proof` (nodes in topological order, premises by earlier index) and `extra
 walks the recorded provenance iteratively, so its cost is linear in the proof's size and no
 Python recursion depends on the proof's depth. Also rebuilds each step's substitution and
 builtin checks from the rule and its premises, which is why the engine stores neither.
+
+Owns two caches of that work, neither stored on the model or the clauses it describes:
+- `Lemmas`, the steps built so far, by fact. Its owner is whoever extracts several proofs and
+  passes it in (`crl.api.Model` for its proofs, the replanner across edits); without one,
+  each extraction builds its own. A step is reused only while its fact's recorded provenance
+  is the one it was built from (same rule id, same premises), so a `Lemmas` stays valid
+  while the model changes, as long as the rule ids name the same rules.
+- each clause's `_Shape` (what `instantiate` needs), kept while the clause lives, by identity:
+  a shape depends on the clause alone and the clause is frozen.
 """
 
 from __future__ import annotations
+
+import weakref
 
 
 from crl.errors import UsageError
@@ -89,25 +100,31 @@ class Proof:
         return proof_dot(self)
 
 
-def extract(model, pred: str, args: tuple) -> Proof:
+Lemmas = dict
+"""The steps extraction built, `(pred, args) -> (provenance, clause, premise keys, subst, checks)`."""
+
+
+def extract(model, pred: str, args: tuple, lemmas: Lemmas | None = None) -> Proof:
     """The recorded derivation of `pred(args)` as a DAG, in topological order."""
     nodes: list[Node] = []
-    extract_into(model, pred, args, {}, nodes)
+    extract_into(model, pred, args, {}, nodes, lemmas)
     return Proof(model, nodes)
 
 
-def extract_into(model, pred: str, args: tuple, index: dict[tuple, int], nodes: list[Node]) -> int:
+def extract_into(model, pred: str, args: tuple, index: dict[tuple, int], nodes: list[Node],
+                 lemmas: Lemmas | None = None) -> int:
     """Append the derivation of `pred(args)` to `nodes`, reusing every fact already in `index`.
 
-    Returns the node id of the fact. The steps' substitutions are rebuilt once per model and
-    kept (`model.lemmas`), so a second proof in the same model reuses every step already built.
+    Returns the node id of the fact. Each step built is kept in `lemmas` (the caller's, or
+    one for this call), so a later extraction given the same `lemmas` builds no step twice.
     """
     if not model.proofs:
         raise UsageError("this model was evaluated without proofs", hint="evaluate with proofs=True (the default)")
     if not model.contains(pred, args):
         raise UsageError(f"{n.format_fact(pred, args)} is not in the model")
     rules = {clause.id: clause for clause in model.program.rules}
-    lemmas = model.lemmas
+    if lemmas is None:
+        lemmas = {}
     stack: list[tuple[str, tuple, bool]] = [(pred, tuple(args), False)]
     while stack:
         p, a, expanded = stack.pop()
@@ -154,11 +171,15 @@ def instantiate(clause: Clause, premises: list[tuple]) -> tuple[dict, tuple]:
     return ordered, checks
 
 
-def _shape(clause: Clause) -> "_Shape":
-    shape = clause.__dict__.get("_shape")
+_SHAPES: dict[int, _Shape] = {}  # id(clause) -> its shape, while the clause lives
+
+
+def _shape(clause: Clause) -> _Shape:
+    # By identity: hashing a clause hashes its whole syntax tree, which costs more than a step.
+    shape = _SHAPES.get(id(clause))
     if shape is None:
-        shape = _Shape(clause)
-        object.__setattr__(clause, "_shape", shape)  # derived data, kept with the (frozen) clause
+        shape = _SHAPES[id(clause)] = _Shape(clause)
+        weakref.finalize(clause, _SHAPES.pop, id(clause), None)  # runs before the id can be reused
     return shape
 
 
