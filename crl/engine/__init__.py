@@ -1,4 +1,4 @@
-"""Semi-naive evaluation with hash indexes and provenance, and its incremental maintenance: relation, joins, compile, evaluate, maintain, model."""
+"""Semi-naive evaluation with hash indexes and provenance, and its incremental maintenance: relation, joins, compile, evaluate, maintain (with bounded, its stop-at-goal view), model."""
 
 from crl.engine.evaluate import evaluate
 from crl.engine.maintain import Maintained

@@ -3,7 +3,11 @@
 Owns: `Maintained`. Build it from a program (it evaluates it once, semi-naively), then call
 `update(add=..., remove=...)` with input facts; it returns the model of the changed program,
 provenance included, after work proportional to what the change affects rather than to the
-whole model. Does not own: deciding what changed (a caller such as the replanner knows).
+whole model. It owns its program (each update replaces it with the changed copy) and its
+relations, which it changes only through `Relation.insert` and `Relation.discard`.
+Does not own: deciding what changed (a caller such as the replanner knows), nor stopping at
+a goal (crl/engine/bounded.py: the `Goal` hook a layer asks before each key of its queue, and
+the model that shows a stopped search).
 
 What is maintained. Within its layer, a derived fact's *rank* is the iteration of semi-naive
 evaluation that first derives it: 1 + the least, over the fact's derivations, of the greatest
@@ -26,11 +30,9 @@ Changes of lower layers reach a layer as changed premises: a removed fact (or an
 under `not`) invalidates the derivations it took part in, found by probing in the state before
 the change; an added one (or a removed one, under `not`) offers new derivations.
 
-Goal-directed stopping. With `stop_when`, a layer holding that predicate stops once no
-queued key is below the least rank of its facts, i (or 1): every fact of rank <= i is then
-exactly as from scratch, and the model shows only those (`Model` reads are filtered); the
-queue keeps the rest for the next update. Layers above a stopped layer are not evaluated,
-as from scratch.
+Goal-directed stopping. With `stop_when`, the layer holding that predicate gets a `Goal`
+(crl/engine/bounded.py), which says when its queue may stop and what bound the model shows;
+layers above a stopped layer are not evaluated (`Pending`), as from scratch.
 
 Cost: an update costs the probes of the facts whose rank or provenance changes (and of their
 consumers), each a join with one tuple bound, plus O(log q) per queue operation.
@@ -42,6 +44,7 @@ import heapq
 from collections import Counter
 
 from crl import collector
+from crl.engine.bounded import INF, BoundedModel, Goal, Pending
 from crl.engine.compile import compile_probe
 from crl.engine.evaluate import evaluate
 from crl.engine.model import Model
@@ -49,8 +52,6 @@ from crl.engine.relation import Relation
 from crl.errors import UsageError
 from crl.program import Program
 from crl.syntax import nodes as n
-
-INF = float("inf")
 
 
 class Maintained:
@@ -77,17 +78,18 @@ class Maintained:
         with collector.paused():
             kept = [p for p in derived if self.scope is None or p in self.scope]
             first = evaluate(program, goals=goals, stop_when=stop_when, history=kept)
-            self.relations: dict[str, Relation] = dict(first._relations)
-            self.stopped_early = not first.complete
-            self.layers: list[_Layer] = []
+            self.relations: dict[str, Relation] = {pred: first.relation(pred) for pred in program.arities}
+            self.layers: list[_Layer | Pending] = []
             evaluated = {s.index for s in first.stats.layers}
             for layer in layers:
                 if layer.index in evaluated:
                     state = _Layer(self, layer)
                     state.adopt(first.history)
+                    if state.goal is not None and not first.complete and state.goal.start():
+                        state.resume(state.goal.bound)  # the search stopped after that iteration
                     self.layers.append(state)
                 else:
-                    self.layers.append(_Pending(layer))  # above a stopped layer: evaluated when needed
+                    self.layers.append(Pending(layer))  # above a stopped layer: evaluated when needed
         self.model = self._model()
 
     def update(self, add=None, remove=None) -> Model:
@@ -134,19 +136,21 @@ class Maintained:
             for i, state in enumerate(self.layers):
                 if stopped:
                     # Above a stopped layer nothing is derived, as from scratch: only input facts.
-                    if not isinstance(state, _Pending):
+                    if not isinstance(state, Pending):
                         state.clear()
-                        self.layers[i] = state = _Pending(state.layer)
+                        self.layers[i] = state = Pending(state.layer)
                     for pred, delta in changes.items():
                         if pred in state.layer.predicates:
                             _apply(self.relations[pred], delta)
                     continue
                 own = {pred: d for pred, d in changes.items() if pred in state.layer.predicates}
-                if isinstance(state, _Pending):
+                if isinstance(state, Pending):
                     state = self.layers[i] = _Layer(self, state.layer)
                     produced = state.fresh()
                 else:
                     produced = state.update(lower_changes, own)
+                if state.goal is not None:
+                    state.goal.finish()
                 lower_changes.update(produced)
                 self.work += state.work
                 self.touched |= state.touched
@@ -164,13 +168,13 @@ class Maintained:
         bounds = {}
         complete = True
         for state in self.layers:
-            if isinstance(state, _Pending):
+            if isinstance(state, Pending):
                 complete = False
             elif state.bound != INF:
                 complete = False
                 for pred in state.preds:
                     bounds[pred] = (state.bound, state.rank[pred], state.histogram[pred])
-        model = _BoundedModel(self.program, self.relations, bounds, complete=complete)
+        model = BoundedModel(self.program, self.relations, bounds, complete=complete)
         model.scope = frozenset(self.scope) if self.scope is not None else None
         return model
 
@@ -189,18 +193,12 @@ def _apply(rel: Relation, delta: dict[tuple, int]) -> None:
             rel.discard(row)
 
 
-class _Pending:
-    """A layer not evaluated yet (it is above a layer that stopped at its goal)."""
-
-    bound = INF
-
-    def __init__(self, layer):
-        self.layer = layer
-        self.preds: list[str] = []
-
-
 class _Layer:
-    """One layer's ranks, candidates and queue, and the probes its rules compile to."""
+    """One layer's ranks, candidates and queue, and the probes its rules compile to.
+
+    Of stopping at a goal it knows only `goal` (None but in the layer of `stop_when`): asked
+    before each key of the queue whether to stop, and told of each fact settled.
+    """
 
     def __init__(self, owner: Maintained, layer):
         self.owner = owner
@@ -216,9 +214,8 @@ class _Layer:
         self.queue: list = []
         self.count = 0  # queue entries pushed: the tie-breaker that keeps heap entries comparable
         self._begin()
-        self.bound = INF
-        self.stop = owner.stop_when if owner.stop_when in self.rank else None
-        self.goal_rank = INF
+        stop = owner.stop_when
+        self.goal = Goal(stop, self.rank[stop], [self.histogram[p] for p in self.preds]) if stop in self.rank else None
         mine = set(self.preds)
         # For each predicate: (conclusion predicate, probe, negated) for every body literal over it.
         self.forward: dict[str, list] = {}
@@ -234,6 +231,11 @@ class _Layer:
                     probe = compile_probe(clause, i, rels).run
                     self.forward.setdefault(atom.pred, []).append((clause.head.pred, probe, isinstance(lit, n.Negation)))
 
+    @property
+    def bound(self):
+        """The rank above which this layer's facts are not shown: its goal's bound (INF: complete)."""
+        return self.goal.bound if self.goal is not None else INF
+
     # -- set-up ---------------------------------------------------------------------------
 
     def adopt(self, history: dict[str, list[dict]]) -> None:
@@ -247,13 +249,12 @@ class _Layer:
                 for row in delta:
                     ranks[row] = i
                 counts[i] += len(delta)
-        if self.stop is not None and self.rank[self.stop] and self.owner.stopped_early:
-            self.goal_rank = min(self.rank[self.stop].values())
-            self.bound = max(1, self.goal_rank)
-            # The search stopped after iteration `bound`: offer what its last facts derive.
-            for pred in self.preds:
-                frontier = [row for row, r in self.rank[pred].items() if r == self.bound]
-                self._offer(pred, frontier)
+
+    def resume(self, after: int) -> None:
+        """Continue a search that stopped after iteration `after`: offer what its last facts derive."""
+        for pred in self.preds:
+            frontier = [row for row, r in self.rank[pred].items() if r == after]
+            self._offer(pred, frontier)
 
     def fresh(self) -> dict:
         """Evaluate this layer from nothing over the current lower relations (it was never needed before)."""
@@ -281,7 +282,7 @@ class _Layer:
                 if row not in inputs:
                     rel.discard(row)
                 else:
-                    rel.facts[row] = None
+                    rel.insert(row, None)
 
     # -- one update -----------------------------------------------------------------------
 
@@ -418,28 +419,20 @@ class _Layer:
             for conclusion, prov in out:
                 relax(head, conclusion, value(prov), prov)
 
-    def _limit(self):
-        """The key above which the search may stop: the stop predicate's least rank (at least 1)."""
-        if self.stop is None:
-            return INF
-        return max(1, self.goal_rank)
-
     def _run(self) -> None:
-        """Handle the queue in key order, every fact of one key together, until done or stopped.
+        """Handle the queue in key order, every fact of one key together, until done or until
+        the layer's goal (if it has one) says it may stop.
 
         Facts of one key are independent of each other (a derivation's conclusion ranks above
         its premises), so each kind is handled as a batch, and each probe runs once per batch.
         Lowered facts are settled (and their derivations offered) before raised ones are
         probed for the derivations they take part in, so that those probes see the new facts.
         """
-        queue, candidate = self.queue, self.candidate
+        queue, candidate, goal = self.queue, self.candidate, self.goal
         while queue:
             key = queue[0][0]
-            if self.stop is not None and key > self._limit():
-                ranks = self.rank[self.stop]
-                self.goal_rank = min(ranks.values()) if ranks else INF  # it may have risen
-                if key > self._limit():
-                    break
+            if goal is not None and goal.reached(key):
+                break
             lowered: dict[str, list] = {}
             raised: list[tuple[str, tuple, int]] = []
             while queue and queue[0][0] == key:
@@ -479,20 +472,12 @@ class _Layer:
                 for head, conclusion, p in users:
                     if self._recorded(head, conclusion, p):
                         self._recompute(head, conclusion)
-        if self.stop is not None:
-            ranks = self.rank[self.stop]
-            self.goal_rank = min(ranks.values()) if ranks else INF
-        self.bound = self._limit()
-        if self.bound != INF and not any(self.histogram[pred][self.bound] for pred in self.preds):
-            # Nothing was first derived in the iteration the goal was seen in: a from-scratch
-            # evaluation would have found its fixpoint there instead of stopping.
-            self.bound = INF
 
     def _reprove(self, pred: str, row: tuple, prov) -> None:
         """Record another derivation of the same rank for a settled fact."""
-        facts = self.relations[pred].facts
-        if facts[row] != prov:
-            facts[row] = prov
+        rel = self.relations[pred]
+        if rel.facts[row] != prov:
+            rel.insert(row, prov)
             self.touched.add((pred, row))
 
     def _settle(self, pred: str, row: tuple, value, prov, old) -> None:
@@ -506,8 +491,8 @@ class _Layer:
             self._note(pred, row, 1)
         counts[value] += 1
         self.rank[pred][row] = value
-        if pred == self.stop and value < self.goal_rank:
-            self.goal_rank = value
+        if self.goal is not None:
+            self.goal.settled(pred, value)
 
     def _unsettle(self, pred: str, row: tuple, old) -> None:
         self.work += 1
@@ -529,51 +514,3 @@ class _Layer:
         """This layer's net changes, as (added, removed) per predicate, for the layers above."""
         return {pred: _split(delta) for pred, delta in self.changes.items() if delta}
 
-
-class _BoundedModel(Model):
-    """A model whose stopped layers show only the facts of rank within their bound."""
-
-    def __init__(self, program, relations, bounds, *, complete):
-        super().__init__(program, relations, proofs=True, complete=complete)
-        self._bounds = bounds
-        self._views: dict[str, Relation] = {}
-
-    def relation(self, pred: str):
-        if pred not in self._bounds:
-            return super().relation(pred)
-        view = self._views.get(pred)
-        if view is None:
-            bound, ranks, _ = self._bounds[pred]
-            full = self._relations[pred]
-            view = Relation(pred, full.arity)
-            view.facts = {row: prov for row, prov in full.facts.items() if ranks.get(row, INF) <= bound}
-            self._views[pred] = view
-        return view
-
-    def count(self, pred: str) -> int:
-        if pred not in self._bounds:
-            return super().count(pred)
-        bound, _, histogram = self._bounds[pred]
-        return sum(c for r, c in histogram.items() if r <= bound)
-
-    def facts(self, pred: str) -> set[tuple]:
-        if pred not in self._bounds:
-            return super().facts(pred)
-        return set(self.relation(pred).facts)
-
-    def relations(self) -> dict[str, set[tuple]]:
-        return {pred: self.facts(pred) for pred in self._relations}
-
-    def contains(self, pred: str, args: tuple) -> bool:
-        if pred not in self._bounds:
-            return super().contains(pred, args)
-        bound, ranks, _ = self._bounds[pred]
-        return ranks.get(tuple(args), INF) <= bound
-
-    def provenance(self, pred: str, args: tuple):
-        if type(args) is not tuple:
-            args = tuple(args)
-        bounded = self._bounds.get(pred)
-        if bounded is not None and bounded[1].get(args, INF) > bounded[0]:
-            raise KeyError((pred, args))
-        return self._relations[pred].facts[args]
