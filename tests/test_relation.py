@@ -1,0 +1,74 @@
+"""`Relation` (crl/engine/relation.py) against a plain reference: a dict of facts in insertion order.
+
+Every change goes through the relation's methods (add_inputs, advance, insert, discard), mixed at
+random with indexes built at random moments; after each one, every index must hold exactly the
+facts, each bucket in the order the facts were added (evaluation's join order, hence its proofs,
+depends on it), and no empty bucket may be left behind by a removal.
+"""
+
+from __future__ import annotations
+
+from hypothesis import given
+from hypothesis import strategies as st
+
+from crl.engine.relation import Relation
+
+ARITY = 3
+rows = st.tuples(*[st.integers(0, 3)] * ARITY)
+positions = st.sampled_from([(0,), (1,), (2,), (0, 1), (1, 2), (0, 2), (0, 1, 2)])
+provenances = st.one_of(st.none(), st.tuples(st.integers(0, 5)))
+operations = st.one_of(
+    st.tuples(st.just("inputs"), st.lists(rows, max_size=4)),
+    st.tuples(st.just("derive"), st.dictionaries(rows, provenances, max_size=4)),
+    st.tuples(st.just("insert"), rows, provenances),
+    st.tuples(st.just("discard"), rows),
+    st.tuples(st.just("index"), positions),
+)
+
+
+def expected_index(facts: dict, where: tuple[int, ...]) -> dict:
+    out: dict = {}
+    for row in facts:
+        key = row[where[0]] if len(where) == 1 else tuple(row[p] for p in where)
+        out.setdefault(key, []).append(row)
+    return out
+
+
+@given(st.lists(operations, max_size=40))
+def test_every_change_keeps_every_index_exact_and_in_insertion_order(ops):
+    rel = Relation("r", ARITY)
+    facts: dict = {}  # the reference: row -> provenance, in the order rows were added
+    for op in ops:
+        kind = op[0]
+        if kind == "inputs":
+            rel.add_inputs(op[1])
+            for row in op[1]:
+                facts.setdefault(row, None)
+        elif kind == "derive":  # what compiled rules do: write candidates absent from facts into new
+            fresh = {row: prov for row, prov in op[1].items() if row not in facts}
+            rel.new.update(fresh)
+            assert rel.advance() == bool(fresh)
+            assert rel.delta == fresh
+            facts.update(fresh)
+        elif kind == "insert":
+            rel.insert(op[1], op[2])
+            facts[op[1]] = op[2]
+        elif kind == "discard":
+            rel.discard(op[1])
+            facts.pop(op[1], None)
+        else:
+            rel.index(op[1])
+        assert list(rel.facts.items()) == list(facts.items())
+        for where, idx in rel.indexes.items():
+            assert {key: list(bucket) for key, bucket in idx.items()} == expected_index(facts, where), where
+
+
+def test_a_removal_leaves_the_other_rows_of_its_bucket_in_order():
+    rel = Relation("r", 2)
+    rel.add_inputs([(1, "a"), (1, "b"), (1, "c"), (2, "a")])
+    by_first = rel.index((0,))
+    rel.discard((1, "b"))
+    rel.discard((2, "a"))
+    rel.insert((1, "b"), (0, (1, "a")))
+    assert [list(by_first[k]) for k in by_first] == [[(1, "a"), (1, "c"), (1, "b")]]
+    assert rel.facts[(1, "b")] == (0, (1, "a"))
