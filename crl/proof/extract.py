@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import weakref
 
-
 from crl.errors import UsageError
 from crl.program import arith
 from crl.program.clauses import Clause
@@ -179,7 +178,8 @@ def _shape(clause: Clause) -> _Shape:
     shape = _SHAPES.get(id(clause))
     if shape is None:
         shape = _SHAPES[id(clause)] = _Shape(clause)
-        weakref.finalize(clause, _SHAPES.pop, id(clause), None)  # runs before the id can be reused
+        # Runs as the clause is freed, before its id can be reused; nothing to do at exit.
+        weakref.finalize(clause, _SHAPES.pop, id(clause), None).atexit = False
     return shape
 
 
