@@ -22,8 +22,9 @@ Under evaluation (crl/engine/evaluate.py), which only calls `add_inputs` and `ad
   makes it a derivation of minimal height within its layer.
 
 Under incremental maintenance (crl/engine/maintain.py), which calls `insert` and `discard`:
-- tuples leave `facts`, and a kept tuple's provenance may be replaced by another derivation
-  of the same rank (maintain.py says which); `delta` and `new` are not used.
+- tuples leave `facts`, and a kept tuple's provenance is replaced whenever its recorded
+  derivation is lost or beaten: it stays a derivation of least rank (maintain.py), not the
+  first one found; `delta` and `new` are left as evaluation left them and never read.
 """
 
 from __future__ import annotations
