@@ -1,19 +1,30 @@
 """One relation's tuples through the semi-naive life cycle, with its hash indexes.
 
-Owns: `Relation`. Does not own: what is derived (compiled rules write into `new`).
+Owns: `Relation`, and every change of its `facts` and indexes: `add_inputs`, `advance`
+(evaluation), `insert` and `discard` (incremental maintenance). Does not own: what is derived
+(compiled rules, crl/engine/compile.py, write candidates into `new` and only read the rest).
 
 Life cycle (as in datafrog's Variable): compiled rules put candidate tuples into `new`, each
 mapped to its provenance; `advance()` moves `new` into `facts` and makes it the `delta`, so a
 tuple is `new` -> `delta` -> stable in `facts`. Input relations simply never get `new` tuples.
 
-Invariants:
-- `delta` is a subset of `facts` (the tuples first derived in the last iteration), and
-  `new` is disjoint from `facts` (rules test `t not in facts` before writing).
+Invariants, always:
 - `facts[t]` is the provenance of `t`: None for an input fact, else `(rule id, premise, ...)`,
   the premises being the tuples matched by the rule's positive body atoms in body order.
-  The first derivation of a tuple is kept: later ones never overwrite it.
 - every index holds exactly `facts`, keyed by the values at its positions (a bare value for
-  one position, a tuple for several).
+  one position, a tuple for several); a bucket is a dict used as an ordered set, so a tuple
+  leaves it in O(1) and its tuples are iterated in the order they were indexed.
+
+Under evaluation (crl/engine/evaluate.py), which only calls `add_inputs` and `advance`:
+- `delta` is a subset of `facts` (the tuples first derived in the last iteration), and
+  `new` is disjoint from `facts` (rules test `t not in facts` before writing).
+- the first derivation of a tuple is kept: a later one never overwrites it, which is what
+  makes it a derivation of minimal height within its layer.
+
+Under incremental maintenance (crl/engine/maintain.py), which calls `insert` and `discard`:
+- tuples leave `facts`, and a kept tuple's provenance is replaced whenever its recorded
+  derivation is lost or beaten: it stays a derivation of least rank (maintain.py), not the
+  first one found; `delta` and `new` are left as evaluation left them and never read.
 """
 
 from __future__ import annotations
@@ -33,7 +44,7 @@ class Relation:
         self.facts: dict[tuple, tuple | None] = {}
         self.delta: dict[tuple, tuple | None] = {}
         self.new: dict[tuple, tuple | None] = {}
-        self.indexes: dict[tuple[int, ...], dict] = {}
+        self.indexes: dict[tuple[int, ...], dict[object, dict[tuple, None]]] = {}
         self._keys: dict[tuple[int, ...], itemgetter] = {}
 
     def __len__(self) -> int:
@@ -44,10 +55,12 @@ class Relation:
 
     def add_inputs(self, rows) -> None:
         """Add input facts (provenance None); indexes built later see them, existing ones get them now."""
-        if not self.indexes:
-            self.facts.update(dict.fromkeys(rows))
+        if not self.facts:  # one dict, not a second one copied into the first: on millions of facts that is the peak
+            self.facts = dict.fromkeys(rows)
+            for row in self.facts if self.indexes else ():
+                self._index_one(row)
             return
-        for row in rows:
+        for row in rows:  # a tuple already there keeps its provenance
             if row not in self.facts:
                 self.facts[row] = None
                 self._index_one(row)
@@ -60,29 +73,23 @@ class Relation:
             key = itemgetter(*positions)
             self.indexes[positions] = idx
             self._keys[positions] = key
-            for row in self.facts:
-                k = key(row)
-                bucket = idx.get(k)
-                if bucket is None:
-                    idx[k] = [row]
-                else:
-                    bucket.append(row)
+            self._index_rows(idx, key, self.facts)
         return idx
 
     def insert(self, row: tuple, provenance) -> None:
-        """Add one tuple (or replace its provenance), keeping every index; for incremental maintenance."""
+        """Add one tuple, or replace the provenance of one already there, keeping every index."""
         if row not in self.facts:
             self._index_one(row)
         self.facts[row] = provenance
 
     def discard(self, row: tuple) -> None:
-        """Remove one tuple and its index entries, if present; for incremental maintenance."""
+        """Remove one tuple and its index entries, if present: O(1) per index."""
         if self.facts.pop(row, _ABSENT) is _ABSENT:
             return
         for positions, idx in self.indexes.items():
             k = self._keys[positions](row)
             bucket = idx[k]
-            bucket.remove(row)
+            del bucket[row]
             if not bucket:
                 del idx[k]
 
@@ -91,9 +98,20 @@ class Relation:
             k = self._keys[positions](row)
             bucket = idx.get(k)
             if bucket is None:
-                idx[k] = [row]
+                idx[k] = {row: None}
             else:
-                bucket.append(row)
+                bucket[row] = None
+
+    @staticmethod
+    def _index_rows(idx: dict, key: itemgetter, rows) -> None:
+        get = idx.get
+        for row in rows:
+            k = key(row)
+            bucket = get(k)
+            if bucket is None:
+                idx[k] = {row: None}
+            else:
+                bucket[row] = None
 
     def advance(self) -> bool:
         """Make the tuples derived in this iteration the delta; report whether there were any."""
@@ -104,15 +122,7 @@ class Relation:
             return False
         self.facts.update(new)
         for positions, idx in self.indexes.items():
-            key = self._keys[positions]
-            get = idx.get
-            for row in new:
-                k = key(row)
-                bucket = get(k)
-                if bucket is None:
-                    idx[k] = [row]
-                else:
-                    bucket.append(row)
+            self._index_rows(idx, self._keys[positions], new)
         self.delta = new
         self.new = {}
         return True
