@@ -173,73 +173,83 @@ class _Writer:
         return parts[0] if len(parts) == 1 else f"({', '.join(parts)},)"
 
     def step(self, step: Step, bound: set[str], fact_var: dict[int, str]) -> None:
+        """Emit the code of one join step, by the method its kind names in `_STEP_WRITERS`."""
+        _STEP_WRITERS[step.kind](self, step, self.literal_note(step.literal, step.body_index), bound, fact_var)
+
+    def member(self, step: Step, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
+        # p(a, B) with B bound: one membership test.
         lit = step.literal
-        note = self.literal_note(lit, step.body_index)
-        if step.kind in ("scan", "member"):
-            rel = self.relations[lit.pred]
-            f = f"f{int(step.body_index)}"
-            fact_var[step.body_index] = f
-            if step.kind == "member":
-                self.emit(f"{f} = {self.tuple_of(lit.args)}", note)
-                self.emit(f"if {f} not in {self.facts_of(rel)}: {self.fail()}")
-                return
-            if step.source == "delta":
-                source = self.delta_source or self.attr_of(rel, "delta")
-            elif step.bound:
-                source = f"{self.index_of(rel, step.bound)}.get({self.key(lit, step.bound)}, ())"
+        f = fact_var[step.body_index] = f"f{int(step.body_index)}"
+        self.emit(f"{f} = {self.tuple_of(lit.args)}", note)
+        self.emit(f"if {f} not in {self.facts_of(self.relations[lit.pred])}: {self.fail()}")
+
+    def scan(self, step: Step, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
+        # p(X, Y): a loop over the delta, an index bucket on the bound positions, or every fact.
+        lit = step.literal
+        rel = self.relations[lit.pred]
+        f = fact_var[step.body_index] = f"f{int(step.body_index)}"
+        if step.source == "delta":
+            source = self.delta_source or self.attr_of(rel, "delta")
+        elif step.bound:
+            source = f"{self.index_of(rel, step.bound)}.get({self.key(lit, step.bound)}, ())"
+        else:
+            source = self.facts_of(rel)
+        self.emit(f"for {f} in {source}:", note)
+        self.indent += 1
+        self.depth += 1
+        fresh = [a for a in lit.args]
+        simple = all(isinstance(a, n.Var) and a.name not in bound for a in fresh) and \
+            len({a.name for a in fresh}) == len(fresh) and fresh
+        if simple:
+            self.emit(f"{', '.join(self.var(a.name) for a in fresh)}, = {f}")
+            bound.update(a.name for a in fresh)
+            return
+        for p, arg in enumerate(lit.args):
+            if step.source == "facts" and p in step.bound:
+                continue  # guaranteed by the index lookup
+            if isinstance(arg, n.Const) or arg.name in bound:
+                self.emit(f"if {f}[{p}] != {self.expr(arg)[0]}: continue")
             else:
-                source = self.facts_of(rel)
-            self.emit(f"for {f} in {source}:", note)
-            self.indent += 1
-            self.depth += 1
-            fresh = [a for a in lit.args]
-            simple = all(isinstance(a, n.Var) and a.name not in bound for a in fresh) and \
-                len({a.name for a in fresh}) == len(fresh) and fresh
-            if simple:
-                self.emit(f"{', '.join(self.var(a.name) for a in fresh)}, = {f}")
-                bound.update(a.name for a in fresh)
-                return
-            for p, arg in enumerate(lit.args):
-                if step.source == "facts" and p in step.bound:
-                    continue  # guaranteed by the index lookup
-                if isinstance(arg, n.Const) or arg.name in bound:
-                    self.emit(f"if {f}[{p}] != {self.expr(arg)[0]}: continue")
-                else:
-                    self.emit(f"{self.var(arg.name)} = {f}[{p}]")
-                    bound.add(arg.name)
-            return
-        if step.kind == "absent":
-            atom = lit.atom
-            rel = self.relations[atom.pred]
-            if not rel.facts and atom.pred not in self.changing:
-                self.emit("pass", note + ": always true, its relation is complete and empty")
-                return
-            if len(step.bound) == atom.arity:
-                self.emit(f"if {self.tuple_of(atom.args)} in {self.facts_of(rel)}: {self.fail()}", note)
-            elif step.bound:
-                self.emit(f"if {self.key(atom, step.bound)} in {self.index_of(rel, step.bound)}: {self.fail()}", note)
-            else:
-                self.emit(f"if {self.facts_of(rel)}: {self.fail()}", note)
-            return
-        if step.kind == "bind":
-            target_is_left = isinstance(lit.left, n.Var) and lit.left.name == step.target
-            source = lit.right if target_is_left else lit.left
-            code, is_int = self.expr(source)
-            self.emit(f"{self.var(step.target)} = {code}", note)
-            bound.add(step.target)
-            if is_int:
-                self.int_vars.add(step.target)
-            return
-        if step.kind == "solve":
-            # The equation can only hold for an integer: a symbol on the known side means no match.
-            known, known_int = self.expr(step.known)
-            if not known_int:
-                self.emit(f"if type({known}) is not int: {self.fail()}", note)
-                note = ""
-            self.emit(f"{self.var(step.target)} = {self.expr(step.solved)[0]}", note)
-            bound.add(step.target)
+                self.emit(f"{self.var(arg.name)} = {f}[{p}]")
+                bound.add(arg.name)
+
+    def absent(self, step: Step, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
+        # not p(X, _): a membership test, an index lookup on the bound positions, or emptiness.
+        atom = step.literal.atom
+        rel = self.relations[atom.pred]
+        if not rel.facts and atom.pred not in self.changing:
+            self.emit("pass", note + ": always true, its relation is complete and empty")
+        elif len(step.bound) == atom.arity:
+            self.emit(f"if {self.tuple_of(atom.args)} in {self.facts_of(rel)}: {self.fail()}", note)
+        elif step.bound:
+            self.emit(f"if {self.key(atom, step.bound)} in {self.index_of(rel, step.bound)}: {self.fail()}", note)
+        else:
+            self.emit(f"if {self.facts_of(rel)}: {self.fail()}", note)
+
+    def bind(self, step: Step, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
+        # X = expr, X unbound: an assignment.
+        lit = step.literal
+        target_is_left = isinstance(lit.left, n.Var) and lit.left.name == step.target
+        code, is_int = self.expr(lit.right if target_is_left else lit.left)
+        self.emit(f"{self.var(step.target)} = {code}", note)
+        bound.add(step.target)
+        if is_int:
             self.int_vars.add(step.target)
-            return
+
+    def solve(self, step: Step, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
+        # K = X + e with K and e bound: X = K - e.
+        # The equation can only hold for an integer: a symbol on the known side means no match.
+        known, known_int = self.expr(step.known)
+        if not known_int:
+            self.emit(f"if type({known}) is not int: {self.fail()}", note)
+            note = ""
+        self.emit(f"{self.var(step.target)} = {self.expr(step.solved)[0]}", note)
+        bound.add(step.target)
+        self.int_vars.add(step.target)
+
+    def test(self, step: Step, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
+        # X < Y + 1 with everything bound: a check.
+        lit = step.literal
         left, left_int = self.expr(lit.left)
         right, right_int = self.expr(lit.right)
         if lit.op not in ("=", "!=") and not (left_int or right_int):
@@ -252,6 +262,11 @@ class _Writer:
         if not parts:
             return "()"
         return f"({', '.join(parts)},)"
+
+
+# One writer per join step kind (crl/engine/joins.py lists the kinds).
+_STEP_WRITERS = {"scan": _Writer.scan, "member": _Writer.member, "absent": _Writer.absent,
+                 "bind": _Writer.bind, "solve": _Writer.solve, "test": _Writer.test}
 
 
 def compile_variant(clause: Clause, delta_index: int | None, relations: dict[str, Relation],
