@@ -21,14 +21,50 @@ from contextlib import contextmanager
 from crl.errors import Span, WorldError
 from crl.grid.world import Cell, World
 
-RESERVED = "#.SG"
-"""Characters with a fixed meaning besides the letters: wall, floor, start, goal."""
+CHARACTERS = {"#": "wall", ".": "floor", "S": "start", "G": "goal"}
+"""Characters with a fixed meaning besides the letters (keys a-z, doors A-Z) and the agent digits 1-9."""
+
+RESERVED = "".join(CHARACTERS)
 
 VOCABULARY = ("size", "cell", "wall", "floor", "start", "goal", "key", "door", "key_bit", "agent")
 """The predicates the decoder emits besides legend predicates, in the order it emits them
 (`start` for a single-agent world, `agent(A, X, Y)` for each agent of a world with agents)."""
 
 _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+
+
+def meaning(char: str, legend: dict[str, str]) -> tuple[str, object]:
+    """What one map character means, as `(kind, value)`; the one table `decode`, `redraw` and
+    `cell_facts` read. Kinds: "wall", "floor", "start", "goal" (value None), "key" and "door"
+    (value: the key's letter), "agent" (its number), "legend" (its predicate), "none" (no meaning).
+
+    >>> [meaning(c, {"~": "lava"}) for c in "#a B7~?"]
+    [('wall', None), ('key', 'a'), ('none', None), ('door', 'b'), ('agent', 7), ('legend', 'lava'), ('none', None)]
+    """
+    if char in legend:
+        return "legend", legend[char]
+    if char in CHARACTERS:
+        return CHARACTERS[char], None
+    if len(char) == 1 and "1" <= char <= "9":
+        return "agent", int(char)
+    if len(char) == 1 and char.isascii() and char.isalpha():
+        return ("key", char) if char.islower() else ("door", char.lower())
+    return "none", None
+
+
+def _facts_of(kind: str, value: object, cell: Cell) -> list[tuple[str, tuple]]:
+    """The facts a cell of one meaning yields, besides `size` and `key_bit` (see `facts`)."""
+    if kind == "wall":
+        return [("wall", cell)]
+    x, y = cell
+    here = [("cell", cell)] if kind == "door" else [("cell", cell), ("floor", cell)]
+    if kind in ("start", "goal"):
+        here.append((kind, cell))
+    elif kind in ("key", "door", "agent"):
+        here.append((kind, (value, x, y)))
+    elif kind == "legend":
+        here.append((value, cell))
+    return here
 
 
 def decode(text: str, origin: Span, legend: dict[str, str] | None = None) -> World:
@@ -63,7 +99,7 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None) -> Wor
         line, col = line_col(i)
         return Span(source, line, col + x, line, col + x + 1)
 
-    meaningful = re.compile("[^#.A-Za-z1-9" + re.escape("".join(legend)) + "]")
+    meaningful = re.compile("[^" + re.escape(RESERVED) + "A-Za-z1-9" + re.escape("".join(legend)) + "]")
     special = re.compile("[^#.]")
     rows = lines[first:last]
     width = max(len(row) for row in rows)
@@ -91,26 +127,27 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None) -> Wor
                 c, x = found.group(), found.start()
                 cell = (x, y)
                 spans[cell] = cell_span(i, x)
-                if c in legend:
-                    cells_legend[cell] = legend[c]
-                elif c == "S":
+                kind, value = meaning(c, legend)
+                if kind == "legend":
+                    cells_legend[cell] = value
+                elif kind == "start":
                     if start is not None:
                         raise WorldError("the map has two starts `S`", spans[cell],
                                          hint="keep exactly one `S`; draw other cells as `.`",
                                          notes=(("the first start is here", spans[start]),))
                     start = cell
-                elif c == "G":
+                elif kind == "goal":
                     goals.append(cell)
-                elif c.isdigit():
-                    if int(c) in agents:
+                elif kind == "agent":
+                    if value in agents:
                         raise WorldError(f"the map has two starts of agent {c}", spans[cell],
                                          hint="each digit 1-9 marks one agent's start",
-                                         notes=((f"agent {c} first starts here", spans[agents[int(c)]]),))
-                    agents[int(c)] = cell
-                elif c.islower():
-                    keys[cell] = c
+                                         notes=((f"agent {c} first starts here", spans[agents[value]]),))
+                    agents[value] = cell
+                elif kind == "key":
+                    keys[cell] = value
                 else:
-                    doors[cell] = c.lower()
+                    doors[cell] = value
     if agents and start is not None:
         raise WorldError("the map has both a start `S` and agents", spans[start],
                          hint="draw one start `S` for a single agent, or digits 1-9 for several (docs/agents.md)")
@@ -267,7 +304,6 @@ def redraw(world: World, cells: dict[Cell, str]) -> World:
     (('S.aG',), {(2, 0): 'a'}, False)
     """
     legend = dict(world.symbols)
-    allowed = set(RESERVED) | set(legend)
     rows = [list(row) for row in world.drawing]
     walls, goals = set(world.walls), set(world.goals)
     keys, doors, cells_legend, spans = dict(world.keys), dict(world.doors), dict(world.legend), dict(world.spans)
@@ -275,7 +311,8 @@ def redraw(world: World, cells: dict[Cell, str]) -> World:
     for (x, y), char in cells.items():
         if not (0 <= x < world.width and 0 <= y < world.height):
             raise WorldError(f"cell ({x},{y}) is outside the {world.width}x{world.height} map")
-        if not isinstance(char, str) or len(char) != 1 or not (char in allowed or char.isascii() and char.isalpha()):
+        kind, value = meaning(char, legend) if isinstance(char, str) and len(char) == 1 else ("none", None)
+        if kind in ("none", "agent"):  # agents keep their starts: a redraw moves none of them
             raise WorldError(f"{char!r} is not a map character", hint="use # . S G, a key letter a-z, a door "
                              "letter A-Z, or a legend character")
         cell = (x, y)
@@ -285,27 +322,27 @@ def redraw(world: World, cells: dict[Cell, str]) -> World:
         walls.discard(cell), goals.discard(cell), keys.pop(cell, None), doors.pop(cell, None)
         cells_legend.pop(cell, None), spans.pop(cell, None)
         rows[y][x] = char
-        if char == "#":
+        if kind == "wall":
             walls.add(cell)
             continue
-        if char == ".":
+        if kind == "floor":
             continue
         row = world.rows[y] if y < len(world.rows) else None
         if row is not None:
             spans[cell] = Span(row.source, row.line, row.col + x, row.line, row.col + x + 1)
-        if char in legend:
-            cells_legend[cell] = legend[char]
-        elif char == "S":
+        if kind == "legend":
+            cells_legend[cell] = value
+        elif kind == "start":
             if start is not None and start != cell:
                 raise WorldError("the map has two starts `S`", spans.get(cell),
                                  hint="keep exactly one `S`: draw the old one as `.` in the same edit")
             start = cell
-        elif char == "G":
+        elif kind == "goal":
             goals.add(cell)
-        elif char.islower():
-            keys[cell] = char
+        elif kind == "key":
+            keys[cell] = value
         else:
-            doors[cell] = char.lower()
+            doors[cell] = value
     if start is None:
         raise WorldError("the map has no start `S`", hint="put one `S` where the agent starts")
     drawing = list(world.drawing)
@@ -325,24 +362,11 @@ def cell_facts(world: World, cells: Iterable[Cell], preds: Iterable[str]) -> set
     [('door', ('a', 3, 0)), ('floor', (1, 0)), ('key', ('a', 1, 0))]
     """
     wanted = set(preds)
+    legend = world.symbols
     out: set[tuple[str, tuple]] = set()
-    for cell in cells:
-        x, y = cell
-        facts_here = [("wall", cell)] if cell in world.walls else [("cell", cell)]
-        if cell not in world.walls:
-            if cell not in world.doors:
-                facts_here.append(("floor", cell))
-            if cell == world.start:
-                facts_here.append(("start", cell))
-            if cell in world.goals:
-                facts_here.append(("goal", cell))
-            if cell in world.keys:
-                facts_here.append(("key", (world.keys[cell], x, y)))
-            if cell in world.doors:
-                facts_here.append(("door", (world.doors[cell], x, y)))
-            if cell in world.legend:
-                facts_here.append((world.legend[cell], cell))
-        out.update(f for f in facts_here if f[0] in wanted)
+    for x, y in cells:
+        kind, value = meaning(world.drawing[y][x], legend)
+        out.update(f for f in _facts_of(kind, value, (x, y)) if f[0] in wanted)
     return out
 
 
