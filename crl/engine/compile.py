@@ -28,7 +28,7 @@ import functools
 import re
 from dataclasses import dataclass
 
-from crl.engine.joins import Step, plan_rule
+from crl.engine.joins import JoinStep, plan_rule
 from crl.engine.relation import Relation
 from crl.errors import EvaluationError, InternalError, ProgramError
 from crl.program import arith
@@ -67,7 +67,7 @@ class Compiled:
 
     clause: Clause
     delta_index: int | None
-    steps: list[Step]
+    steps: list[JoinStep]
     source: str
     run: object
 
@@ -172,18 +172,18 @@ class _Writer:
         parts = [self.expr(atom.args[p])[0] for p in positions]
         return parts[0] if len(parts) == 1 else f"({', '.join(parts)},)"
 
-    def step(self, step: Step, bound: set[str], fact_var: dict[int, str]) -> None:
+    def step(self, step: JoinStep, bound: set[str], fact_var: dict[int, str]) -> None:
         """Emit the code of one join step, by the method its kind names in `_STEP_WRITERS`."""
         _STEP_WRITERS[step.kind](self, step, self.literal_note(step.literal, step.body_index), bound, fact_var)
 
-    def member(self, step: Step, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
+    def member(self, step: JoinStep, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
         # p(a, B) with B bound: one membership test.
         lit = step.literal
         f = fact_var[step.body_index] = f"f{int(step.body_index)}"
         self.emit(f"{f} = {self.tuple_of(lit.args)}", note)
         self.emit(f"if {f} not in {self.facts_of(self.relations[lit.pred])}: {self.fail()}")
 
-    def scan(self, step: Step, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
+    def scan(self, step: JoinStep, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
         # p(X, Y): a loop over the delta, an index bucket on the bound positions, or every fact.
         lit = step.literal
         rel = self.relations[lit.pred]
@@ -213,7 +213,7 @@ class _Writer:
                 self.emit(f"{self.var(arg.name)} = {f}[{p}]")
                 bound.add(arg.name)
 
-    def absent(self, step: Step, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
+    def absent(self, step: JoinStep, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
         # not p(X, _): a membership test, an index lookup on the bound positions, or emptiness.
         atom = step.literal.atom
         rel = self.relations[atom.pred]
@@ -226,7 +226,7 @@ class _Writer:
         else:
             self.emit(f"if {self.facts_of(rel)}: {self.fail()}", note)
 
-    def bind(self, step: Step, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
+    def bind(self, step: JoinStep, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
         # X = expr, X unbound: an assignment.
         lit = step.literal
         target_is_left = isinstance(lit.left, n.Var) and lit.left.name == step.target
@@ -236,7 +236,7 @@ class _Writer:
         if is_int:
             self.int_vars.add(step.target)
 
-    def solve(self, step: Step, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
+    def solve(self, step: JoinStep, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
         # K = X + e with K and e bound: X = K - e.
         # The equation can only hold for an integer: a symbol on the known side means no match.
         known, known_int = self.expr(step.known)
@@ -247,7 +247,7 @@ class _Writer:
         bound.add(step.target)
         self.int_vars.add(step.target)
 
-    def test(self, step: Step, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
+    def test(self, step: JoinStep, note: str, bound: set[str], fact_var: dict[int, str]) -> None:
         # X < Y + 1 with everything bound: a check.
         lit = step.literal
         left, left_int = self.expr(lit.left)
@@ -361,7 +361,7 @@ def compile_probe(clause: Clause, along, relations: dict[str, Relation]) -> Comp
     return Compiled(clause, along, steps, source, run)
 
 
-def _emit_steps(w: _Writer, steps: list[Step], bound: set[str], fact_var: dict[int, str]) -> None:
+def _emit_steps(w: _Writer, steps: list[JoinStep], bound: set[str], fact_var: dict[int, str]) -> None:
     for step in steps:
         if step.kind == "scan" and w.depth >= _MAX_LOOPS:
             # Python allows 20 nested blocks: the rest of a long body goes into a nested function,

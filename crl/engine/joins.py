@@ -1,6 +1,6 @@
 """Join plans: for each rule and each delta position, the order in which the body is matched.
 
-Owns: `Step` and `plan_rule`: a greedy order in which every positive atom is looked up with
+Owns: `JoinStep` and `plan_rule`: a greedy order in which every positive atom is looked up with
 what is already bound (through a hash index on the bound positions, or a membership test
 when all are bound), and every comparison and negation runs as soon as its variables are
 bound. Does not own: executing plans (compile.py turns them into Python).
@@ -18,7 +18,7 @@ from crl.syntax import nodes as n
 
 
 @dataclass(frozen=True)
-class Step:
+class JoinStep:
     """One body literal in its place in a plan.
 
     kind: "scan" (loop over matches of a positive atom), "member" (positive atom with every
@@ -76,14 +76,14 @@ def _solve(lit: n.Comparison, bound: set[str]):
     return None
 
 
-def plan_rule(clause: Clause, delta_index: int | None, prebound=()) -> list[Step]:
+def plan_rule(clause: Clause, delta_index: int | None, prebound=()) -> list[JoinStep]:
     """The order of the body of `clause` when the atom at `delta_index` reads the delta.
 
     `prebound`: variables known before the body is matched (the head's, when the derivations
     of a given fact are enumerated).
     """
     bound: set[str] = set(prebound)
-    steps: list[Step] = []
+    steps: list[JoinStep] = []
     remaining = list(range(len(clause.body)))
 
     def place_atom(i: int, source: str) -> None:
@@ -92,11 +92,11 @@ def plan_rule(clause: Clause, delta_index: int | None, prebound=()) -> list[Step
                           if isinstance(a, n.Const) or (isinstance(a, n.Var) and a.name in bound))
         if source == "delta":
             # The delta is scanned whole; constants and bound variables become filters.
-            steps.append(Step("scan", atom, i, "delta", ()))
+            steps.append(JoinStep("scan", atom, i, "delta", ()))
         elif len(positions) == atom.arity:
-            steps.append(Step("member", atom, i, "facts", positions))
+            steps.append(JoinStep("member", atom, i, "facts", positions))
         else:
-            steps.append(Step("scan", atom, i, "facts", positions))
+            steps.append(JoinStep("scan", atom, i, "facts", positions))
         bound.update(_atom_vars(atom))
         remaining.remove(i)
 
@@ -111,23 +111,23 @@ def plan_rule(clause: Clause, delta_index: int | None, prebound=()) -> list[Step
                     if needed <= bound:
                         positions = tuple(p for p, a in enumerate(lit.atom.args)
                                           if isinstance(a, n.Const) or (isinstance(a, n.Var) and a.name in bound))
-                        steps.append(Step("absent", lit, i, "facts", positions))
+                        steps.append(JoinStep("absent", lit, i, "facts", positions))
                         remaining.remove(i)
                         progress = True
                 elif isinstance(lit, n.Comparison):
                     left, right = set(n.variables(lit.left)), set(n.variables(lit.right))
                     if left <= bound and right <= bound:
-                        steps.append(Step("test", lit, i))
+                        steps.append(JoinStep("test", lit, i))
                     elif lit.op == "=" and isinstance(lit.left, n.Var) and lit.left.name not in bound and right <= bound:
-                        steps.append(Step("bind", lit, i, target=lit.left.name))
+                        steps.append(JoinStep("bind", lit, i, target=lit.left.name))
                         bound.add(lit.left.name)
                     elif lit.op == "=" and isinstance(lit.right, n.Var) and lit.right.name not in bound \
                             and left <= bound:
-                        steps.append(Step("bind", lit, i, target=lit.right.name))
+                        steps.append(JoinStep("bind", lit, i, target=lit.right.name))
                         bound.add(lit.right.name)
                     elif lit.op == "=" and (solution := _solve(lit, bound)) is not None:
                         target, known, value = solution
-                        steps.append(Step("solve", lit, i, target=target, known=known, solved=value))
+                        steps.append(JoinStep("solve", lit, i, target=target, known=known, solved=value))
                         bound.add(target)
                     else:
                         continue

@@ -2,7 +2,7 @@
 
 Owns: reading an env's full state (`env.unwrapped`: grid, agent_pos, agent_dir, carrying, mission) into input facts
 for the shipped dynamics `minigrid.crl` (`read(env) -> Instance`), the mission registry (which env classes crl
-supports and what their mission string makes the goal), `plan(env) -> Plan` (the engine's breadth-first fixpoint
+supports and what their mission string makes the goal), `plan(env) -> MinigridPlan` (the engine's breadth-first fixpoint
 over states, stopped at the first `accomplished` fact, whose proof is the plan), the justification of each action,
 `execute` (the plan stepped in the real env), `ConstructiveAgent` (an `act(obs)` agent for a gymnasium loop), and
 `survey` over many seeds.
@@ -302,7 +302,7 @@ State = tuple[int, int, int, int, int, int]
 
 
 @dataclass(frozen=True)
-class Step:
+class MinigridStep:
     """One action of a plan, why it is allowed, and the proof node that derives the state after it."""
 
     number: int
@@ -316,10 +316,10 @@ class Step:
 
 
 @dataclass
-class Plan:
+class MinigridPlan:
     instance: Instance
     solvable: bool
-    steps: list[Step] = field(default_factory=list)
+    steps: list[MinigridStep] = field(default_factory=list)
     states: list[State] = field(default_factory=list)   # the start, then the state after each action but the last
     proof: Proof | None = None
     explanation: str = ""
@@ -339,19 +339,19 @@ class Plan:
         return len(self.steps)
 
 
-def plan(env) -> Plan:
+def plan(env) -> MinigridPlan:
     """The shortest plan (fewest MiniGrid actions) that accomplishes the env's mission from its current state."""
     started = time.perf_counter()
     instance = read(env)
     return plan_instance(instance, started)
 
 
-def plan_instance(instance: Instance, started: float | None = None) -> Plan:
+def plan_instance(instance: Instance, started: float | None = None) -> MinigridPlan:
     started = time.perf_counter() if started is None else started
     model = evaluate(instance.program(), stop_when="accomplished")
     ends = sorted(model.facts("accomplished"), key=str)
     if not ends:
-        result = Plan(instance, False, explanation=f"no sequence of actions accomplishes the mission "
+        result = MinigridPlan(instance, False, explanation=f"no sequence of actions accomplishes the mission "
                                                    f"({instance.goal_text}): all {model.count('at')} reachable "
                                                    f"states were derived and none accomplishes it")
     else:
@@ -363,7 +363,7 @@ def plan_instance(instance: Instance, started: float | None = None) -> Plan:
     return result
 
 
-def read_plan(instance: Instance, proof: Proof) -> Plan:
+def read_plan(instance: Instance, proof: Proof) -> MinigridPlan:
     """The actions, and their reasons, from the chain of `at` states in an `accomplished` proof."""
     nodes = proof.nodes
     chain: list[int] = []
@@ -379,12 +379,12 @@ def read_plan(instance: Instance, proof: Proof) -> Plan:
     steps = []
     for number, (i, before, after) in enumerate(zip(chain[1:], states, states[1:]), start=1):
         action = action_between(before, after)
-        steps.append(Step(number, action, justify(number, action, before, after), i, _rule(nodes[i])))
+        steps.append(MinigridStep(number, action, justify(number, action, before, after), i, _rule(nodes[i])))
     final = nodes[-1]
     action = final.args[6]
-    steps.append(Step(len(steps) + 1, action, justify.final(len(steps) + 1, action, states[-1]), len(nodes) - 1,
+    steps.append(MinigridStep(len(steps) + 1, action, justify.final(len(steps) + 1, action, states[-1]), len(nodes) - 1,
                       _rule(final)))
-    return Plan(instance, True, steps=steps, states=states, proof=proof)
+    return MinigridPlan(instance, True, steps=steps, states=states, proof=proof)
 
 
 def _rule(node) -> str:
@@ -484,7 +484,7 @@ def snapshot(env) -> tuple:
 class Episode:
     """A plan stepped in the real env."""
 
-    plan: Plan
+    plan: MinigridPlan
     reward: float = 0.0
     terminated: bool = False
     truncated: bool = False
@@ -496,7 +496,7 @@ class Episode:
         return self.terminated and self.reward > 0
 
 
-def execute(env, result: Plan, frames: bool = False) -> Episode:
+def execute(env, result: MinigridPlan, frames: bool = False) -> Episode:
     """Step the plan's actions in the env (from the state it was planned in); count those that change nothing."""
     episode = Episode(result)
     if frames:
@@ -530,11 +530,11 @@ class ConstructiveAgent:
     def __init__(self, env):
         require_minigrid()
         self.env = env
-        self.plan: Plan | None = None
+        self.plan: MinigridPlan | None = None
         self.next = 0
         self.plans_made = 0
 
-    def reset(self) -> Plan:
+    def reset(self) -> MinigridPlan:
         self.plan = plan(self.env)
         self.next = 0
         self.plans_made += 1
@@ -730,6 +730,6 @@ def command(env_id: str, seeds: list[int], *, proof_path: str | None = None, ren
     return "\n".join(lines) + "\n", ok
 
 
-__all__ = ["ACTIONS", "ConstructiveAgent", "Episode", "Instance", "MISSIONS", "Plan", "Step", "Survey",
+__all__ = ["ACTIONS", "ConstructiveAgent", "Episode", "Instance", "MISSIONS", "MinigridPlan", "MinigridStep", "Survey",
            "command", "describe", "execute", "make", "parse_seeds", "plan", "read", "reference_optimum", "run",
            "snapshot", "survey"]

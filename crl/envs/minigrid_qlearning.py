@@ -138,7 +138,7 @@ def _greedy(env, env_seed: int, values: dict, limit: int | None) -> tuple[bool, 
 class Comparison:
     env_id: str
     env_seed: int
-    plan: mg.Plan
+    plan: mg.MinigridPlan
     episode: mg.Episode
     runs: list[QResult]
 

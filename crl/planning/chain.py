@@ -37,7 +37,7 @@ from crl.planning.plan import Plan, check_replay, plan, read_plan, with_rules, w
 
 
 @dataclass(frozen=True)
-class Segment:
+class ViaSegment:
     subgoal: str
     length: int
     end: tuple[int, int, int]       # (x, y, key mask) where the segment ends
@@ -47,7 +47,7 @@ class Segment:
 @dataclass
 class ViaPlan:
     plan: Plan
-    segments: list[Segment]
+    segments: list[ViaSegment]
     optimum: int | None             # the unconstrained optimal length
 
     def describe(self, *, show_map: bool = True) -> str:
@@ -183,7 +183,7 @@ def plan_via(program: Program, subgoals: list[n.Atom] | str) -> ViaPlan:
     return ViaPlan(result, segments, base.length if base.solvable else None)
 
 
-def _segments(proof, subgoals) -> list[Segment]:
+def _segments(proof, subgoals) -> list[ViaSegment]:
     """Where each segment ends, read off the proof: the subgoal lemmas and the final state."""
     nodes = proof.nodes
     states = [i for i, node in enumerate(nodes) if node.pred == "at"]
@@ -194,10 +194,10 @@ def _segments(proof, subgoals) -> list[Segment]:
     for k, atom in enumerate(subgoals, start=1):
         lemma = next(i for i, node in enumerate(nodes) if node.pred == f"subgoal_{k}")
         length = len(by_segment.get(k - 1, [])) - 1
-        segments.append(Segment(str(atom), length, nodes[lemma].args, lemma))
+        segments.append(ViaSegment(str(atom), length, nodes[lemma].args, lemma))
     last = len(subgoals)
     final = [i for i, node in enumerate(nodes) if node.pred == "via_goal"][-1]
-    segments.append(Segment("goal", len(by_segment.get(last, [])) - 1, nodes[final].args, final))
+    segments.append(ViaSegment("goal", len(by_segment.get(last, [])) - 1, nodes[final].args, final))
     return segments
 
 

@@ -26,11 +26,11 @@ from dataclasses import dataclass
 from typing import Protocol, TextIO
 
 from crl.errors import UsageError, WorldError
-from crl.grid import Simulator
-from crl.planning.qlearning import MOVES, QConfig, QResult, train
+from crl.grid import MOVES, Simulator
+from crl.planning.qlearning import QConfig, QResult, train
 
 
-class Plan(Protocol):
+class PlannerResult(Protocol):
     """What `compare` needs from a planner's answer (the planner's own result type fits).
 
     `justified` may be left out: a plan without it counts as justified when it carries a
@@ -42,8 +42,8 @@ class Plan(Protocol):
     seconds: float
 
 
-Planner = Callable[[object], Plan]
-"""A planner: world -> Plan."""
+Planner = Callable[[object], PlannerResult]
+"""A planner: world -> PlannerResult."""
 
 
 @dataclass(frozen=True)

@@ -25,10 +25,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from crl.errors import UsageError
-from crl.grid import MOVES as _DELTAS
-from crl.grid import Simulator
+from crl.grid import MOVES, Simulator
 
-MOVES: tuple[str, ...] = tuple(_DELTAS)
+MOVE_ORDER: tuple[str, ...] = tuple(MOVES)
 """The actions, in the order Q-value rows use and greedy ties prefer: up, down, left, right."""
 
 Progress = Callable[[int, int], None]
@@ -164,7 +163,7 @@ def train(world, config: QConfig = QConfig(), *, optimal_length: int | None = No
     invalid_reward = -(config.step_cost + config.invalid_penalty)
     goal_reward = config.goal_reward
     eval_limit = max_steps if optimal_length is None else optimal_length
-    actions = range(len(MOVES))
+    actions = range(len(MOVE_ORDER))
 
     steps, invalid, reached, greedy_ok = [], [], [], []
     visits: dict[tuple[int, int], int] = {}
@@ -182,7 +181,7 @@ def train(world, config: QConfig = QConfig(), *, optimal_length: int | None = No
         while not done and taken < max_steps:
             values = values_of[state]
             if uniform() < epsilon:
-                action = below(len(MOVES))
+                action = below(len(MOVE_ORDER))
             else:
                 best = max(values)
                 ties = [a for a in actions if values[a] == best]
@@ -273,14 +272,14 @@ class _Transitions:
         self.states.append(state)
         self.pos.append(state.pos)
         self.at_goal.append(state.pos in self.goals)
-        self.values.append([self.initial] * len(MOVES))
-        self.nexts.append([-1] * len(MOVES))
-        self.reasons.append([None] * len(MOVES))
+        self.values.append([self.initial] * len(MOVE_ORDER))
+        self.nexts.append([-1] * len(MOVE_ORDER))
+        self.reasons.append([None] * len(MOVE_ORDER))
         return index
 
     def learn(self, state: int, action: int) -> int:
         """Ask the simulator where `action` leads from `state`, and remember the answer."""
-        following, valid, reason = self.simulator.step(self.states[state], MOVES[action])
+        following, valid, reason = self.simulator.step(self.states[state], MOVE_ORDER[action])
         index = self.intern(following)
         self.nexts[state][action] = index
         self.reasons[state][action] = None if valid else (reason or "invalid")
@@ -289,7 +288,7 @@ class _Transitions:
     def greedy(self, limit: int) -> tuple[list[str], bool, int]:
         """Follow the greedy policy from the start: (moves, reached a goal, invalid moves).
 
-        Ties go to the first move in `MOVES` order, so no randomness is used. The run stops
+        Ties go to the first move in `MOVE_ORDER` order, so no randomness is used. The run stops
         at a goal, after `limit` moves, or when a state repeats: policy and world are both
         deterministic, so a repeated state means the policy loops forever.
         """
@@ -303,7 +302,7 @@ class _Transitions:
             following = self.nexts[state][action]
             if following < 0:
                 following = self.learn(state, action)
-            moves.append(MOVES[action])
+            moves.append(MOVE_ORDER[action])
             bad += self.reasons[state][action] is not None
             state = following
             if state in seen:

@@ -86,7 +86,7 @@ def prove(model, text, *, every: bool = False) -> list[Proof]:
 
 
 @dataclass(frozen=True)
-class Segment:
+class GoalSegment:
     """Gamma_{i-1} |- G_i: the nodes a goal added, and the earlier lemmas it reused."""
 
     goal: str
@@ -99,7 +99,7 @@ class Segment:
 @dataclass
 class ChainProof:
     proof: Proof
-    segments: list[Segment]
+    segments: list[GoalSegment]
 
     def to_text(self) -> str:
         lines = []
@@ -120,7 +120,7 @@ def prove_chain(model, goals: list[str]) -> ChainProof:
     """
     index: dict[tuple, int] = {}
     nodes: list[Node] = []
-    segments: list[Segment] = []
+    segments: list[GoalSegment] = []
     for text in goals:
         atom = goal_atom(text)
         rows = matching_facts(model, atom)
@@ -139,11 +139,11 @@ def prove_chain(model, goals: list[str]) -> ChainProof:
         used = sorted({p for x in nodes[first:] for p in x.premises if p < first})
         if node < first:  # already proved by an earlier goal
             first = node
-        segments.append(Segment(text, n.format_fact(atom.pred, args), first, node, tuple(used)))
+        segments.append(GoalSegment(text, n.format_fact(atom.pred, args), first, node, tuple(used)))
     # The last goal's node must be last for the Proof's `goal`; a goal proved earlier is re-pointed.
     proof = Proof(model, nodes) if segments[-1].node == len(nodes) - 1 else Proof(model, nodes[:segments[-1].node + 1])
     return ChainProof(proof, segments)
 
 
-__all__ = ["ChainProof", "Node", "Proof", "Segment", "extract_into", "prove_chain", "compare_program", "extract", "goal_atom", "instantiate", "matching_facts", "program_digest",
+__all__ = ["ChainProof", "Node", "Proof", "GoalSegment", "extract_into", "prove_chain", "compare_program", "extract", "goal_atom", "instantiate", "matching_facts", "program_digest",
            "program_json", "proof_json", "prove"]
