@@ -25,12 +25,11 @@ from crl import __version__
 from crl import checker as _checker
 from crl.engine import Model as _EngineModel
 from crl.engine import evaluate as _evaluate
-from crl.engine import parse_query
-from crl.engine.model import check_atom
 from crl.checker import ProofFormatError
 from crl.errors import CrlError, ProgramError, UsageError
 from crl.output import write, writing
 from crl.program import Program
+from crl.program.query import check_atom, parse_query
 
 
 def parse(text: str, source: str = "inline") -> Program:
@@ -408,7 +407,8 @@ def prove(program: Program, goals: str, *, every: bool = False) -> Proved:
 
     Raises `CrlError` with code `not_derivable` when a goal has no answer.
     """
-    from crl.proof import goal_atom, prove_chain
+    from crl.program.query import goal_atom
+    from crl.proof import prove_chain
     from crl.proof import prove as _prove
 
     texts = [g for g in goals.split(";") if g.strip()]

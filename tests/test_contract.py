@@ -13,7 +13,7 @@ import pytest
 
 import crl
 from crl import cli
-from crl.engine import parse_query
+from crl.program import parse_query
 from crl.grid import Simulator
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -2,7 +2,7 @@
 
 from crl.engine.evaluate import evaluate
 from crl.engine.maintain import Maintained
-from crl.engine.model import Model, parse_query
+from crl.engine.model import Model
 from crl.engine.relation import Relation
 
-__all__ = ["Maintained", "Model", "Relation", "evaluate", "parse_query"]
+__all__ = ["Maintained", "Model", "Relation", "evaluate"]

@@ -26,10 +26,11 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from crl.engine import evaluate, parse_query
+from crl.engine import evaluate
 from crl.errors import UsageError
 from crl.program import Program
 from crl.program.clauses import Clause, lower_rule
+from crl.program.query import parse_query
 from crl.syntax import nodes as n
 from crl.syntax.nodes import format_fact
 

@@ -19,43 +19,11 @@ from crl.errors import ProgramError, Source, Span, UsageError, WorldError
 from crl.program import arith
 from crl.program.arith import INT_LIMIT, MAX_DEPTH, MAX_DIGITS
 from crl.program.clauses import Clause, fold_fact, lower_rule
+from crl.program.query import Query
 from crl.program.strata import Strata, stratify
 from crl.syntax import nodes as n
 from crl.syntax.include import load_items
 from crl.syntax.parse import parse_text
-
-
-class Query:
-    """A `?-` query: a body to answer, and the variables of its answers in order of appearance."""
-
-    def __init__(self, body: tuple[n.Literal, ...], span: Span | None, text: str):
-        self.body = body
-        self.span = span
-        self.text = text
-        # The answer variables: those a positive atom (or an equation from them) binds.
-        from crl.program.clauses import bound_variables
-
-        bound = bound_variables(body)
-        seen: dict[str, None] = {}
-        for lit in body:
-            if not isinstance(lit, n.Negation):
-                for name in n.variables(lit):
-                    if name in bound and not name.startswith("_"):
-                        seen.setdefault(name, None)
-        self.variables = list(seen)
-
-    def atoms(self) -> list[n.Atom]:
-        """The atoms of the query, positive and negated."""
-        return [lit if isinstance(lit, n.Atom) else lit.atom for lit in self.body
-                if isinstance(lit, (n.Atom, n.Negation))]
-
-    def clause(self) -> Clause:
-        """The query as a rule whose head collects its answer variables."""
-        head = n.Atom("?", tuple(n.Var(v) for v in self.variables), self.span)
-        return lower_rule(n.Rule(head, self.body, self.span, self.text), -1)
-
-    def __str__(self) -> str:
-        return self.text or f"?- {', '.join(map(str, self.body))}."
 
 
 class Program:
@@ -232,7 +200,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
                         raise ProgramError(f"the fact's value {problem}", item.span, code="bad_value",
                                            hint="keep integers within the limit of docs/proof-format.md")
                 facts.setdefault(item.head.pred, set()).add(row)
-        elif isinstance(item, n.Query):
+        elif isinstance(item, n.QueryItem):
             for lit in item.body:
                 if isinstance(lit, (n.Atom, n.Negation)):
                     note_arity(lit if isinstance(lit, n.Atom) else lit.atom)
@@ -301,7 +269,7 @@ def _mentioned(items: list[n.Item]) -> set[str]:
     """The predicates a program's rules and queries name: the grid facts worth generating."""
     out: set[str] = set()
     for item in items:
-        if isinstance(item, (n.Rule, n.Query)):
+        if isinstance(item, (n.Rule, n.QueryItem)):
             atoms = ([item.head] if isinstance(item, n.Rule) else []) + list(item.body)
             for part in atoms:
                 if isinstance(part, n.Atom):

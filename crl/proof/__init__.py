@@ -2,73 +2,13 @@
 
 from __future__ import annotations
 
-from crl.errors import EvaluationError, UsageError
+from crl.errors import UsageError
 from crl.proof.encode import compare_program, program_digest, program_json, proof_json
 from dataclasses import dataclass
 
+from crl.program.query import goal_atom
 from crl.proof.extract import Node, Proof, extract, extract_into, instantiate
 from crl.syntax import nodes as n
-
-
-def goal_atom(goal) -> n.Atom:
-    """The single atom a prove request names (constants and variables allowed): text, or a
-    `Query` (from `crl.parse_query`) of one atom."""
-    from crl.engine import parse_query
-    from crl.program import Query
-
-    if not isinstance(goal, (str, Query)):
-        raise UsageError(f"a goal is an atom as text, e.g. 'path(a, X)', or a Query; got {type(goal).__name__}")
-    query = goal if isinstance(goal, Query) else parse_query(goal, "goal")
-    if len(query.body) != 1 or not isinstance(query.body[0], n.Atom):
-        raise UsageError(f"a goal is one atom, e.g. 'path(a, d)'; got {str(query)!r}",
-                         hint="to prove each answer of a conjunction, name its head: add a rule and prove that")
-    return query.body[0]
-
-
-def matching_facts(model, atom: n.Atom) -> list[tuple]:
-    """The facts of the model that match a goal atom: constants (and ground expressions) must be
-    equal, a variable repeated must take one value, `_` matches anything.
-
-    A goal whose predicate the program never mentions, or mentions with another arity, is an
-    error (`unknown_predicate`, `arity_mismatch`), as it is in a query.
-    """
-    from crl.engine.model import check_atom
-    from crl.program import arith
-
-    check_atom(model.program, atom, "goal")
-    pattern: list = []
-    for term in atom.args:
-        if isinstance(term, n.Var):
-            pattern.append(term.name)
-        elif not n.variables(term):
-            try:
-                pattern.append(arith.evaluate(term, {}))
-            except arith.ArithmeticFault as fault:
-                raise EvaluationError(f"{fault.message}, in the goal {atom}", code=fault.code) from None
-        else:
-            raise UsageError(f"goal argument {term} is an expression with variables; give a constant or a variable")
-    rel = model.relation(atom.pred)
-    if rel is None:
-        return []
-    if not any(isinstance(t, n.Var) for t in atom.args):
-        row = tuple(pattern)
-        return [row] if row in rel.facts else []
-    out = []
-    for row in rel.facts:
-        if len(row) != len(pattern):
-            return []
-        seen: dict[str, object] = {}
-        for term, want, value in zip(atom.args, pattern, row):
-            if isinstance(term, n.Var):
-                if term.name == "_":
-                    continue
-                if seen.setdefault(term.name, value) != value:
-                    break
-            elif want != value:
-                break
-        else:
-            out.append(row)
-    return sorted(out, key=str)
 
 
 def prove(model, text, *, every: bool = False) -> list[Proof]:
@@ -77,7 +17,7 @@ def prove(model, text, *, every: bool = False) -> list[Proof]:
     Raises UsageError with code `not_derivable` when nothing matches.
     """
     atom = goal_atom(text)
-    rows = matching_facts(model, atom)
+    rows = model.matching(atom)
     if not rows:
         raise UsageError(f"{atom} is not derivable from the program", code="not_derivable")
     proofs = [extract(model, atom.pred, row) for row in rows]
@@ -123,7 +63,7 @@ def prove_chain(model, goals: list[str]) -> ChainProof:
     segments: list[GoalSegment] = []
     for text in goals:
         atom = goal_atom(text)
-        rows = matching_facts(model, atom)
+        rows = model.matching(atom)
         if not rows:
             raise UsageError(f"{atom} is not derivable from the program", code="not_derivable")
         best = None
@@ -145,5 +85,5 @@ def prove_chain(model, goals: list[str]) -> ChainProof:
     return ChainProof(proof, segments)
 
 
-__all__ = ["ChainProof", "Node", "Proof", "GoalSegment", "extract_into", "prove_chain", "compare_program", "extract", "goal_atom", "instantiate", "matching_facts", "program_digest",
+__all__ = ["ChainProof", "Node", "Proof", "GoalSegment", "extract_into", "prove_chain", "compare_program", "extract", "instantiate", "program_digest",
            "program_json", "proof_json", "prove"]

@@ -21,6 +21,7 @@ from crl.engine import evaluate
 from crl.errors import UsageError
 from crl.program import Program
 from crl.program import arith
+from crl.program.query import goal_atom
 from crl.proof.encode import _sort_key, program_digest, program_json
 from crl.proof.extract import _shape
 from crl.syntax import nodes as n
@@ -66,11 +67,9 @@ def not_derivable(program: Program, goal: str) -> dict:
 
     Raises UsageError (code `derivable`) when one is: then there is a proof to give instead.
     """
-    from crl.proof import goal_atom, matching_facts
-
     atom = goal_atom(goal)
     model = evaluate(program, goals=[atom.pred], proofs=False)
-    found = matching_facts(model, atom)
+    found = model.matching(atom)
     if found:
         raise UsageError(f"{n.format_fact(atom.pred, found[0])} is derivable, so there is no certificate that "
                          f"{atom} is not", hint="prove it instead", code="derivable")
@@ -93,7 +92,7 @@ def shortest(plan) -> dict:
     if not plan.solvable:
         raise UsageError("an unsolvable world has no shortest plan; certify that it is unsolvable instead")
     model = plan.proof.model
-    data = _header(model.program, "shortest", goal_json(goal_atom_of(PLAN_GOAL)),
+    data = _header(model.program, "shortest", goal_json(goal_atom(PLAN_GOAL)),
                    model.program.strata.cone(["plan_goal"]))
     return _layers(data, _depths(model), plan.length)
 
@@ -126,7 +125,7 @@ def segments(program: Program, conditions: list[str], ends: list[tuple]) -> dict
         end = tuple(end)
         if end not in model.facts("segment_goal"):
             raise UsageError(f"segment {k} ends in {end}, which is not a first state where {condition} holds")
-        data = _header(segment, "shortest", goal_json(goal_atom_of("segment_goal(X, Y, M)")),
+        data = _header(segment, "shortest", goal_json(goal_atom("segment_goal(X, Y, M)")),
                        segment.strata.cone(["segment_goal"]))
         out.append(_layers(data, depths, depths[end]))
         starts = {end}
@@ -167,12 +166,6 @@ def _layers(data: dict, depths: dict, length: int) -> dict:
             layers[d].append(state)
     data.update({"state": STATE, "length": length, "layers": [_rows(layer) for layer in layers]})
     return data
-
-
-def goal_atom_of(text: str) -> n.Atom:
-    from crl.proof import goal_atom
-
-    return goal_atom(text)
 
 
 def compare_certificate(data, program: Program) -> str | None:

@@ -165,7 +165,9 @@ class Rule:
 
 
 @dataclass(frozen=True)
-class Query:
+class QueryItem:
+    """A `?-` query as written; crl/program/query.py makes it a `Query`."""
+
     body: tuple[Literal, ...]
     span: Span | None = field(default=None, compare=False)
     text: str = field(default="", compare=False)
@@ -198,7 +200,7 @@ class Legend:
     span: Span | None = field(default=None, compare=False)
 
 
-Item = Rule | Query | Include | GridBlock | Legend
+Item = Rule | QueryItem | Include | GridBlock | Legend
 
 
 @dataclass(frozen=True)

@@ -143,7 +143,7 @@ class _ToNodes(Transformer):
         return n.Rule(head, (), self._span(meta), self._text(meta))
 
     def query(self, meta, body):
-        return n.Query(body, self._span(meta), self._text(meta))
+        return n.QueryItem(body, self._span(meta), self._text(meta))
 
     def include(self, meta, path):
         return n.Include(_unescape(path), self._span(meta))
