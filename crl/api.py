@@ -612,7 +612,8 @@ def explain(path: str | Path, *, goal: str | None = None) -> tuple[bool, str]:
     """The chain behind a plan (a world file) or a proof (a proof file, or a program and its `goal`),
     docs/chaining.md: (False for an unsolvable world, the text). A proof that does not check is a
     `CrlError` with code `invalid_proof`, a goal not derivable one with code `not_derivable`."""
-    from crl.planning.chain import explain_text, summarize, summarize_json
+    from crl.planning.chain import explain_text
+    from crl.proof import summarize, summarize_json
 
     path = str(path)
     if path.endswith(".json"):

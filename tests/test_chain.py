@@ -9,8 +9,8 @@ import pytest
 
 import crl
 from crl import cli
-from crl.planning.chain import explain, plan_via, summarize
-from crl.proof import prove_chain
+from crl.planning.chain import explain, plan_via
+from crl.proof import prove_chain, summarize
 
 sys.path.insert(0, str(Path(__file__).parent))
 import bfs_reference  # noqa: E402

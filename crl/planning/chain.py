@@ -7,8 +7,8 @@ Owns:
   subgoal, that checks with `crl check`.
 - `explain(plan)`: which keys the plan must hold before which doors, in the order the plan
   meets them, each link pointing at the proof nodes that justify it.
-- `summarize(proof)`: the analogue for a proof of any program: the longest chain of derived
-  facts under the goal, runs of one predicate folded, as a readable summary of the DAG.
+Does not own: proving goals in order for any program (`prove_chain`) or summarising a proof
+(`summarize`): both are crl/proof's.
 
 How `plan_via` stays a single proof: the states get a segment number, `at(S, X, Y, M)`. The
 rules of the world's program that mention `at` are rewritten to carry S; segment 0 starts
@@ -32,7 +32,6 @@ from crl.program import Program
 from crl.program.clauses import Clause, lower_rule
 from crl.program.query import parse_query
 from crl.syntax import nodes as n
-from crl.syntax.nodes import format_fact
 
 from crl.planning.plan import Plan, check_replay, plan, read_plan, with_rules, world_of
 
@@ -175,7 +174,8 @@ def plan_via(program: Program, subgoals: list[n.Atom] | str) -> ViaPlan:
     from crl.proof import extract
 
     proof = extract(model, "via_goal", ends[0])
-    result = read_plan(with_rules(world, model), proof, state_args=slice(1, 4))
+    lemmas = frozenset(f"subgoal_{i}" for i in range(1, len(subgoals) + 1))
+    result = read_plan(with_rules(world, model), proof, state_args=slice(1, 4), through=lemmas)
     from crl.grid import Simulator
 
     result.replay = Simulator(result.world).replay(result.moves)
@@ -226,8 +226,8 @@ def explain(result: Plan) -> list[Link]:
     for step in result.steps:
         node = result.proof.nodes[step.node]
         justification = (step.node,) + tuple(p for p in node.premises if result.proof.nodes[p].pred == "effect")
-        if step.reason.startswith("picks up key"):
-            for letter in step.reason.removeprefix("picks up key ").split(", "):
+        if step.picked:
+            for letter in step.picked:
                 if letter in needed:
                     links.append(Link(f"key {letter}", step.number, justification))
         elif step.to in world.doors and step.to not in seen_doors:
@@ -253,73 +253,3 @@ def explain_text(result: Plan) -> str:
             rule = f"by {node.clause.text.strip()}  ({node.clause.where})" if node.clause else "axiom"
             lines.append(f"    [{i}] {node.fact}  {rule}")
     return "\n".join(lines) + "\n"
-
-
-class _JsonNode:
-    """A node of a proof file, as `summarize` reads nodes."""
-
-    def __init__(self, data: dict):
-        self.pred = data["fact"]["pred"]
-        self.args = tuple(data["fact"]["args"])
-        self.clause = data.get("rule")
-        self.premises = tuple(data.get("premises", ()))
-
-    @property
-    def fact(self) -> str:
-        return format_fact(self.pred, self.args)
-
-
-class _JsonProof:
-    def __init__(self, data: dict):
-        self.nodes = [_JsonNode(node) for node in data["nodes"]]
-        self.axioms = sum(1 for node in self.nodes if node.clause is None)
-        self.steps = len(self.nodes) - self.axioms
-
-    def heights(self) -> list[int]:
-        out: list[int] = []
-        for node in self.nodes:
-            out.append(1 + max((out[p] for p in node.premises), default=0) if node.clause is not None else 0)
-        return out
-
-
-def summarize_json(data: dict) -> str:
-    """`summarize` for a proof file (already checked)."""
-    return summarize(_JsonProof(data))
-
-
-def summarize(proof) -> str:
-    """The longest chain of derived facts under the goal, runs of one predicate folded.
-
-    >>> import crl
-    >>> m = crl.evaluate(crl.parse("e(1,2). e(2,3). e(3,4). p(X,Y) :- e(X,Y). p(X,Z) :- p(X,Y), e(Y,Z). g :- p(1,4)."))
-    >>> print(summarize(m.proof("g")), end="")
-    g  <-  p x3 (p(1,2) .. p(1,4))  <-  axioms e
-    3 axioms, 4 steps, height 4
-    """
-    nodes = proof.nodes
-    heights = proof.heights()
-    chain: list[int] = []
-    i = len(nodes) - 1
-    while nodes[i].clause is not None:
-        chain.append(i)
-        derived = [p for p in nodes[i].premises if nodes[p].clause is not None]
-        if not derived:
-            break
-        i = max(derived, key=lambda p: heights[p])
-    leaves = sorted({nodes[p].pred for p in nodes[chain[-1]].premises if nodes[p].clause is None}) if chain else []
-    runs: list[list[int]] = []
-    for i in chain:
-        if runs and nodes[runs[-1][-1]].pred == nodes[i].pred:
-            runs[-1].append(i)
-        else:
-            runs.append([i])
-    parts = []
-    for run in runs:
-        first, last = nodes[run[-1]], nodes[run[0]]
-        if len(run) == 1:
-            parts.append(first.fact)
-        else:
-            parts.append(f"{first.pred} x{len(run)} ({first.fact} .. {last.fact})")
-    if leaves:
-        parts.append("axioms " + ", ".join(leaves))
-    return "  <-  ".join(parts) + f"\n{_count(proof.axioms, 'axiom')}, {_count(proof.steps, 'step')}, height {heights[-1]}\n"

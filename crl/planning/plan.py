@@ -38,6 +38,7 @@ class Step:
     reason: str
     node: int          # the proof node that derives the state after this move
     rule: str          # the rule of that node, as written, with its location
+    picked: tuple[str, ...] = ()  # the keys this move picks up
 
     def __str__(self) -> str:
         return f"{self.number}. {self.move} to ({self.to[0]},{self.to[1]}): {self.reason}"
@@ -131,18 +132,18 @@ def with_rules(world: World, model) -> World:
     return world
 
 
-def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3)) -> Plan:
+def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), through: frozenset[str] = frozenset()) -> Plan:
     """Moves and justifications from the chain of `at(X, Y, M)` states in the proof.
 
-    The chain is followed from the goal through `at` premises (and, in a plan through
-    subgoals, through the subgoal lemmas that start each segment); `state_args` picks
-    (X, Y, M) out of a state's arguments.
+    The chain is followed from the goal through `at` premises (and through premises of the
+    predicates in `through`: in a plan through subgoals, the lemmas that start each segment);
+    `state_args` picks (X, Y, M) out of a state's arguments.
     """
     nodes = proof.nodes
+    links = through | {"at"}
 
     def follow(i: int) -> int | None:
-        return next((p for p in nodes[i].premises if nodes[p].pred == "at" or nodes[p].pred.startswith("subgoal_")),
-                    None)
+        return next((p for p in nodes[i].premises if nodes[p].pred in links), None)
 
     chain: list[int] = []
     i = follow(len(nodes) - 1)
@@ -170,6 +171,7 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3)) -> Pl
             raise WorldError(f"the dynamics derived a jump from {prev} to {here}; plans move one cell at a time")
         node = nodes[i]
         gained = masks[number] & ~masks[number - 1]
+        new: list[str] = []
         if gained:
             new = sorted(letters[b] for b in letters if gained & b)
             for letter in new:
@@ -186,7 +188,7 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3)) -> Pl
         else:
             reason = "floor"
         rule = f"{node.clause.text.strip()} ({node.clause.where})" if node.clause else "axiom"
-        steps.append(Step(number, move, here, reason, i, rule))
+        steps.append(Step(number, move, here, reason, i, rule, tuple(new)))
     moves = [s.move for s in steps]
     return Plan(world, True, moves=moves, path=path, keys=keys, steps=steps, proof=proof)
 
