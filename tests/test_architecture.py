@@ -9,6 +9,7 @@ and uses nothing of the engine; the CLI reaches everything through the api.
 from __future__ import annotations
 
 import ast
+import re
 import sys
 from pathlib import Path
 
@@ -99,3 +100,22 @@ def test_the_enforcer_can_fail():
     assert violations("cli", "from crl import api, __version__\nimport crl.errors\n", "cli.py") == \
         ["cli.py:1: cli must not import crl.__version__"]
     assert violations("engine", "from . import joins\n", "e.py") == ["e.py:1: a relative import; name the module"]
+
+
+ARCHITECTURE = Path(__file__).resolve().parents[1] / "docs" / "architecture.md"
+_NAMED = re.compile(r"\b(?:crl|grammars|tests)/[\w/.-]*[\w/]")
+
+
+def test_the_architecture_map_names_only_paths_that_exist():
+    text = ARCHITECTURE.read_text(encoding="utf-8")
+    named = set(_NAMED.findall(text))
+    assert len(named) > 30
+    missing = sorted(path for path in named if not (ROOT.parent / path).exists())
+    assert missing == []
+
+
+def test_the_architecture_map_has_a_row_for_every_room():
+    text = ARCHITECTURE.read_text(encoding="utf-8")
+    rooms = {p.name + "/" if p.is_dir() else p.name for p in ROOT.iterdir()
+             if (p.is_dir() and (p / "__init__.py").exists()) or (p.suffix == ".py" and p.stem != "__init__")}
+    assert sorted(room for room in rooms if f"| `crl/{room}` |" not in text) == []

@@ -2,7 +2,8 @@
 
 Owns: generating, for a plan (joins.py), the Python source of a function that matches the
 body through the relations' hash indexes and writes candidate head tuples into the head
-relation's `new`, with provenance when proofs are on; and compiling it once.
+relation's `new`, with provenance when proofs are on; and compiling it once. Each kind of
+join step (`JoinStep.kind`) is written by one `_Writer` method, named in `_STEP_WRITERS`.
 
 Why generated code: a rule interpreted term by term spends most of its time dispatching;
 the generated loop is the hand-written semi-naive loop a Python programmer would write for

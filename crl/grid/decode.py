@@ -1,6 +1,7 @@
 """Decode a map drawn in a `grid { ... }` block into a `World`, and a world into facts.
 
-Owns: the map alphabet, the padding rule, the `world_error`s a map can raise (each at the
+Owns: the map alphabet (`meaning`: what each character means, the one table decoding,
+redrawing and per-cell facts read), the padding rule, the `world_error`s a map can raise (each at the
 file:line:col of the offending character), and the grid fact vocabulary.
 Does not own: finding grid blocks in a file (the parser hands us their text and the span
 of their first character) or the rules that give the facts a meaning (`dynamics.crl`).

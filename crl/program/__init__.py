@@ -1,4 +1,4 @@
-"""Syntax tree (+ grid facts) -> checked Horn clauses: lowering, safety, arity, strata."""
+"""Syntax tree (+ grid facts) -> checked Horn clauses: lowering, safety, arity, strata; queries and goals."""
 
 from crl.program.clauses import Clause
 from crl.program.program import Program, build
