@@ -17,7 +17,7 @@ from importlib import resources
 from crl.grid.decode import VOCABULARY, cell_facts, changed_facts, decode, facts, redraw, relations
 from crl.grid.render import events, moves_of, render_svg, render_text
 from crl.grid.simulator import REASONS, Replay, Simulator, State
-from crl.grid.world import MOVES, World
+from crl.grid.world import DIRECTIONS, MOVES, World
 
 DYNAMICS_PARTS = ("reach", "plan")
 """The parts of `dynamics.crl`: the monotone knowledge Gamma, and the search over states."""
@@ -51,7 +51,7 @@ def dynamics_source(parts: tuple[str, ...] = DYNAMICS_PARTS) -> str:
 
 
 __all__ = [
-    "DYNAMICS_PARTS", "MOVES", "REASONS", "VOCABULARY", "Replay", "Simulator", "State", "World",
+    "DIRECTIONS", "DYNAMICS_PARTS", "MOVES", "REASONS", "VOCABULARY", "Replay", "Simulator", "State", "World",
     "cell_facts", "changed_facts", "decode", "dynamics_path", "dynamics_source", "events", "facts", "moves_of", "redraw",
     "relations", "render_svg", "render_text",
 ]

@@ -12,12 +12,11 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from xml.sax.saxutils import escape, quoteattr
 
-from crl.grid.world import MOVES, Cell, World
+from crl.grid.world import DIRECTIONS, Cell, World
 
 ARROWS = {"up": "↑", "down": "↓", "left": "←", "right": "→"}
 """How text pictures draw the move leaving a cell; a cell left in several directions is `+`."""
 
-_DELTAS = {delta: move for move, delta in MOVES.items()}
 
 
 def moves_of(path: Sequence[Cell]) -> list[str | None]:
@@ -31,8 +30,8 @@ def moves_of(path: Sequence[Cell]) -> list[str | None]:
         delta = (x2 - x1, y2 - y1)
         if delta == (0, 0):
             out.append(None)
-        elif delta in _DELTAS:
-            out.append(_DELTAS[delta])
+        elif delta in DIRECTIONS:
+            out.append(DIRECTIONS[delta])
         else:
             raise ValueError(f"path jumps from {(x1, y1)} to {(x2, y2)}: positions must be adjacent")
     return out

@@ -23,6 +23,9 @@ Cell = tuple[int, int]
 MOVES: dict[str, tuple[int, int]] = {"up": (0, -1), "down": (0, 1), "left": (-1, 0), "right": (1, 0)}
 """The four moves and their (dx, dy); y grows downwards."""
 
+DIRECTIONS: dict[tuple[int, int], str] = {delta: move for move, delta in MOVES.items()}
+"""The move of each (dx, dy): `MOVES` read backwards."""
+
 
 @dataclass(frozen=True, eq=False)
 class World:

@@ -32,14 +32,13 @@ from importlib import resources
 
 from crl.engine import evaluate
 from crl.errors import Source, UsageError, WorldError
-from crl.grid import MOVES, World
+from crl.grid import DIRECTIONS, MOVES, World
 from crl.grid.team import TeamReplay, TeamSimulator
 from crl.program import Program, build
 from crl.proof import Proof, extract
 from crl.syntax.parse import parse_text
 
 Cell = tuple[int, int]
-_DIRECTIONS = {delta: move for move, delta in MOVES.items()}
 AGENTS_NAME = "crl/grid/agents.crl"
 MAX_CENTRALISED = 4
 """The largest team the centralised planner takes: its joint states grow as cells ** n."""
@@ -350,7 +349,7 @@ def read_team_plan(world: World, proof: Proof, n: int, codes: set[str]) -> TeamP
             if a == sender:
                 action, reason = f"tell {receiver} {told}", f"tells agent {receiver} code {told} ({learnt[(a, told)]})"
             else:
-                action = _DIRECTIONS.get((x2 - x, y2 - y), "wait")
+                action = DIRECTIONS.get((x2 - x, y2 - y), "wait")
                 reason = _reason(world, a, t, here, action, f, (m, k), (m2, k2), opened_before, opened_after,
                                  letters, key_since, opened_by, learnt, codes, sender if a == receiver else None,
                                  told)

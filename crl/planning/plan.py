@@ -19,13 +19,12 @@ from dataclasses import dataclass, field
 
 from crl.engine import evaluate
 from crl.errors import UsageError, WorldError
-from crl.grid import MOVES, Replay, Simulator, World
+from crl.grid import DIRECTIONS, MOVES, Replay, Simulator, World
 from crl.program import Program
 from crl.proof import Proof, extract
 from crl.syntax.nodes import format_fact
 
 Cell = tuple[int, int]
-_DIRECTIONS = {delta: move for move, delta in MOVES.items()}
 
 
 @dataclass(frozen=True)
@@ -166,7 +165,7 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), throu
     steps: list[Step] = []
     for number, (i, prev, here) in enumerate(zip(chain[1:], path, path[1:]), start=1):
         delta = (here[0] - prev[0], here[1] - prev[1])
-        move = _DIRECTIONS.get(delta)
+        move = DIRECTIONS.get(delta)
         if move is None:
             raise WorldError(f"the dynamics derived a jump from {prev} to {here}; plans move one cell at a time")
         node = nodes[i]

@@ -28,7 +28,7 @@ from importlib import resources
 
 from crl.engine import evaluate
 from crl.errors import Source, UsageError
-from crl.grid import MOVES, World
+from crl.grid import DIRECTIONS, MOVES, World
 from crl.grid.team import TeamSimulator
 from crl.planning.agents import TeamPlan, TeamStep, agent_goals, agents_items, codes_of, team_world, with_hooks
 from crl.program import Program, build
@@ -36,7 +36,6 @@ from crl.proof import Proof, extract
 from crl.syntax.parse import parse_text
 
 Cell = tuple[int, int]
-_DIRECTIONS = {delta: move for move, delta in MOVES.items()}
 TIMED_NAME = "crl/grid/timed.crl"
 RESERVATIONS = ("me", "horizon", "busy", "crossing", "open_mask", "claimed_mask", "settle")
 """The facts the planner gives each agent's search."""
@@ -215,7 +214,7 @@ def _team_plan(world: World, plans: _Reservations, proofs: dict[int, Proof], ord
         states = [proofs[agent].nodes[i].args for i in chain]
         steps = []
         for t in range(1, makespan + 1):
-            move = _DIRECTIONS.get((cells[t][0] - cells[t - 1][0], cells[t][1] - cells[t - 1][1]), "wait")
+            move = DIRECTIONS.get((cells[t][0] - cells[t - 1][0], cells[t][1] - cells[t - 1][1]), "wait")
             if t >= len(chain):
                 steps.append(TeamStep(t, agent, move, cells[t], "waits, done", chain[-1]))
                 continue
