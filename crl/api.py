@@ -146,7 +146,8 @@ def check(data, program: Program | None = None):
         return result
     from crl.proof import compare_program
 
-    if has_agents(program):  # a team plan's proof embeds the world's rules with the team dynamics
+    if has_agents(program) and "team_goal" not in program.derived():
+        # the world of a team plan: its proof embeds the world's rules with the team dynamics
         from crl.planning.agents import checked_program
 
         program = checked_program(program, data)
