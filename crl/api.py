@@ -26,12 +26,11 @@ from crl import __version__
 from crl import checker as _checker
 from crl.engine import Model as _EngineModel
 from crl.engine import evaluate as _evaluate
-from crl.engine import parse_query
-from crl.engine.model import check_atom
 from crl.checker import ProofFormatError
 from crl.errors import CrlError, ProgramError, UsageError
 from crl.output import write, writing
 from crl.program import Program
+from crl.program.query import check_atom, parse_query
 
 
 def parse(text: str, source: str = "inline") -> Program:
@@ -415,7 +414,8 @@ def prove(program: Program, goals: str, *, every: bool = False) -> Proved:
 
     Raises `CrlError` with code `not_derivable` when a goal has no answer.
     """
-    from crl.proof import goal_atom, prove_chain
+    from crl.program.query import goal_atom
+    from crl.proof import prove_chain
     from crl.proof import prove as _prove
 
     texts = [g for g in goals.split(";") if g.strip()]
@@ -619,7 +619,8 @@ def explain(path: str | Path, *, goal: str | None = None) -> tuple[bool, str]:
     """The chain behind a plan (a world file) or a proof (a proof file, or a program and its `goal`),
     docs/chaining.md: (False for an unsolvable world, the text). A proof that does not check is a
     `CrlError` with code `invalid_proof`, a goal not derivable one with code `not_derivable`."""
-    from crl.planning.chain import explain_text, summarize, summarize_json
+    from crl.planning.chain import explain_text
+    from crl.proof import summarize, summarize_json
 
     path = str(path)
     if path.endswith(".json"):

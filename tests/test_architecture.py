@@ -11,6 +11,7 @@ the api.
 from __future__ import annotations
 
 import ast
+import re
 import sys
 from pathlib import Path
 
@@ -105,3 +106,22 @@ def test_the_enforcer_can_fail():
     assert violations("engine", "from crl import collector\n", "e.py") == []
     assert violations("collector", "from crl.errors import Span\n", "c.py") == ["c.py:1: collector must not import crl.errors"]
     assert violations("checker", "from crl import collector\n", "k.py") == ["k.py:1: checker must not import crl.collector"]
+
+
+ARCHITECTURE = Path(__file__).resolve().parents[1] / "docs" / "architecture.md"
+_NAMED = re.compile(r"\b(?:crl|grammars|tests)/[\w/.-]*[\w/]")
+
+
+def test_the_architecture_map_names_only_paths_that_exist():
+    text = ARCHITECTURE.read_text(encoding="utf-8")
+    named = set(_NAMED.findall(text))
+    assert len(named) > 30
+    missing = sorted(path for path in named if not (ROOT.parent / path).exists())
+    assert missing == []
+
+
+def test_the_architecture_map_has_a_row_for_every_room():
+    text = ARCHITECTURE.read_text(encoding="utf-8")
+    rooms = {p.name + "/" if p.is_dir() else p.name for p in ROOT.iterdir()
+             if (p.is_dir() and (p / "__init__.py").exists()) or (p.suffix == ".py" and p.stem != "__init__")}
+    assert sorted(room for room in rooms if f"| `crl/{room}` |" not in text) == []

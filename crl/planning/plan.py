@@ -19,13 +19,12 @@ from dataclasses import dataclass, field
 
 from crl.engine import evaluate
 from crl.errors import UsageError, WorldError
-from crl.grid import MOVES, Replay, Simulator, World
+from crl.grid import DIRECTIONS, MOVES, Replay, Simulator, World
 from crl.program import Program
 from crl.proof import Lemmas, Proof, extract
 from crl.syntax.nodes import format_fact
 
 Cell = tuple[int, int]
-_DIRECTIONS = {delta: move for move, delta in MOVES.items()}
 
 
 @dataclass(frozen=True)
@@ -38,6 +37,7 @@ class Step:
     reason: str
     node: int          # the proof node that derives the state after this move
     rule: str          # the rule of that node, as written, with its location
+    picked: tuple[str, ...] = ()  # the keys this move picks up
 
     def __str__(self) -> str:
         return f"{self.number}. {self.move} to ({self.to[0]},{self.to[1]}): {self.reason}"
@@ -134,18 +134,18 @@ def with_rules(world: World, model) -> World:
     return world
 
 
-def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3)) -> Plan:
+def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), through: frozenset[str] = frozenset()) -> Plan:
     """Moves and justifications from the chain of `at(X, Y, M)` states in the proof.
 
-    The chain is followed from the goal through `at` premises (and, in a plan through
-    subgoals, through the subgoal lemmas that start each segment); `state_args` picks
-    (X, Y, M) out of a state's arguments.
+    The chain is followed from the goal through `at` premises (and through premises of the
+    predicates in `through`: in a plan through subgoals, the lemmas that start each segment);
+    `state_args` picks (X, Y, M) out of a state's arguments.
     """
     nodes = proof.nodes
+    links = through | {"at"}
 
     def follow(i: int) -> int | None:
-        return next((p for p in nodes[i].premises if nodes[p].pred == "at" or nodes[p].pred.startswith("subgoal_")),
-                    None)
+        return next((p for p in nodes[i].premises if nodes[p].pred in links), None)
 
     chain: list[int] = []
     i = follow(len(nodes) - 1)
@@ -168,11 +168,12 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3)) -> Pl
     steps: list[Step] = []
     for number, (i, prev, here) in enumerate(zip(chain[1:], path, path[1:]), start=1):
         delta = (here[0] - prev[0], here[1] - prev[1])
-        move = _DIRECTIONS.get(delta)
+        move = DIRECTIONS.get(delta)
         if move is None:
             raise WorldError(f"the dynamics derived a jump from {prev} to {here}; plans move one cell at a time")
         node = nodes[i]
         gained = masks[number] & ~masks[number - 1]
+        new: list[str] = []
         if gained:
             new = sorted(letters[b] for b in letters if gained & b)
             for letter in new:
@@ -189,7 +190,7 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3)) -> Pl
         else:
             reason = "floor"
         rule = f"{node.clause.text.strip()} ({node.clause.where})" if node.clause else "axiom"
-        steps.append(Step(number, move, here, reason, i, rule))
+        steps.append(Step(number, move, here, reason, i, rule, tuple(new)))
     moves = [s.move for s in steps]
     return Plan(world, True, moves=moves, path=path, keys=keys, steps=steps, proof=proof)
 
