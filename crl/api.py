@@ -55,15 +55,20 @@ def _encodable(text: str, source: str) -> None:
                          hint="decode the text with errors='strict' (or 'replace') before parsing it") from None
 
 
-def load(*paths: str | Path) -> Program:
-    """A program from one or more .crl files, following `#include` relative to each including file."""
+def load(*paths: str | Path, facts: str | Path | None = None) -> Program:
+    """A program from one or more .crl files, following `#include` relative to each including file.
+
+    `facts` names a folder of fact files, PRED.tsv, PRED.csv or PRED.parquet, one per predicate
+    the program mentions (docs/language.md, "Facts from files")."""
     if not paths:
         raise UsageError("load() needs at least one path")
     for path in paths:
         if not isinstance(path, (str, Path)):
             raise UsageError(f"load() takes paths of .crl files (str or Path), got {type(path).__name__}",
                              hint="to parse program text, use crl.parse(text)")
-    return Program.from_files(paths)
+    if facts is not None and not isinstance(facts, (str, Path)):
+        raise UsageError(f"load(facts=...) names a folder (str or Path), got {type(facts).__name__}")
+    return Program.from_files(paths, facts)
 
 
 class Model(_EngineModel):

@@ -114,6 +114,12 @@ class IncludeError(CrlError):
     code = "include_error"
 
 
+class InputError(CrlError):
+    """A fact file that cannot be read as facts: missing, too large, or a bad line (crl/program/inputs.py)."""
+
+    code = "input_error"
+
+
 class ProgramError(CrlError):
     """A program that parses but is not a valid Datalog program.
 

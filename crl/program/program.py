@@ -14,6 +14,7 @@ import copy
 import functools
 import sys
 from functools import cached_property
+from pathlib import Path
 
 from crl.errors import ProgramError, Source, Span, UsageError, WorldError
 from crl.program import arith
@@ -86,10 +87,15 @@ class Program:
         return build(list(parse_text(text, source).items), source)
 
     @classmethod
-    def from_files(cls, paths) -> Program:
+    def from_files(cls, paths, facts=None) -> Program:
+        """A program from .crl files; `facts` names a folder of fact files (PRED.tsv, ...) to read as well."""
+        from crl.program.inputs import folder_inputs
+
         items: list[n.Item] = []
         for path in paths:
             items.extend(load_items(path))
+        if facts is not None:
+            items.extend(folder_inputs(facts))
         return build(items, ", ".join(str(p) for p in paths))
 
     @cached_property
@@ -249,10 +255,38 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
                                f"{known[0]}", known[1], code="arity_mismatch",
                                hint=f"{pred} is part of the grid vocabulary (docs/gridworld.md); rename your relation")
         facts.setdefault(pred, set()).update(rows)
+    for item in items:
+        if isinstance(item, n.Input):
+            _read_input(item, arities, facts)
     program = Program(rules, facts, queries, arities, world, source)
     program.items = items
     _ = program.strata  # cyclic_negation is a program error: report it when the program is built
     return program
+
+
+def _read_input(item: n.Input, arities: dict, facts: dict[str, set]) -> None:
+    """Add the rows of an `#input` file (or, without a span, of a `--facts` folder's file) to `facts`.
+
+    A directive's path is relative to the file holding it; a folder's file must be of a
+    predicate the program mentions, since a misspelt file name would otherwise read as no facts.
+    """
+    from crl.program.inputs import read_facts
+
+    known = arities.get(item.pred)
+    if item.span is None and known is None:
+        raise ProgramError(f"{item.path}: the program never mentions {item.pred}", code="unknown_predicate",
+                           hint="rename the file after a predicate of the program, or move it out of the folder")
+    path = Path(item.span.source.name).parent / item.path if item.span is not None else Path(item.path)
+    rows = read_facts(path, item.path, known[0] if known else None, pred=item.pred, span=item.span,
+                      where=known[1] if known else None)
+    if not rows:
+        return
+    if known is None:
+        arities[item.pred] = (len(next(iter(rows))), item.span)
+    if item.pred in facts:
+        facts[item.pred].update(rows)
+    else:
+        facts[item.pred] = rows
 
 
 def _no_clash(items: list[n.Item]) -> None:

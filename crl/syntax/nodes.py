@@ -181,6 +181,22 @@ class Include:
 
 
 @dataclass(frozen=True)
+class Input:
+    """`#input edge "edge.tsv"`: the facts of `pred` are the rows of a file (crl/program/inputs.py).
+    `path` is as written, relative to the file holding the directive."""
+
+    pred: str
+    path: str
+    span: Span | None = field(default=None, compare=False)
+
+    def __str__(self) -> str:
+        quoted = format_value(self.path)
+        if not quoted.startswith('"'):
+            quoted = f'"{quoted}"'
+        return f"#input {self.pred} {quoted}"
+
+
+@dataclass(frozen=True)
 class GridBlock:
     """A map between `grid {` and `}`; `origin` is the span of the map's first character."""
 
@@ -198,7 +214,7 @@ class Legend:
     span: Span | None = field(default=None, compare=False)
 
 
-Item = Rule | Query | Include | GridBlock | Legend
+Item = Rule | Query | Include | Input | GridBlock | Legend
 
 
 @dataclass(frozen=True)

@@ -148,6 +148,9 @@ class _ToNodes(Transformer):
     def include(self, meta, path):
         return n.Include(_unescape(path), self._span(meta))
 
+    def input(self, meta, name, path):
+        return n.Input(name.pred, _unescape(path), self._span(meta))
+
     def grid(self, meta, token):
         text = str(token)
         brace = text.index("{")

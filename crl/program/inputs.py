@@ -1,0 +1,319 @@
+"""Facts from files: the rows of `#input` directives and of `--facts DIR`, read without the grammar.
+
+Owns: reading one TSV, CSV or Parquet file into a set of rows of one arity, with errors at
+file:line:col; finding PRED.tsv / PRED.csv / PRED.parquet in a folder (`folder_inputs`).
+Does not own: what a value may be (`program.value_problem`, reused here) or the arity a
+program gives a predicate (`program.build` passes it in).
+
+How a file reads (docs/language.md, "Facts from files"): one fact a line, fields separated
+by a tab (.tsv, .facts) or a comma (.csv); empty lines are skipped; a field of the form
+`-?[0-9]+` is an integer, any other field a symbol, verbatim. A symbol that looks like an
+integer is quoted: in TSV as a crl string (`"12"`, escapes `\\t \\n \\" \\\\`), in CSV as RFC 4180
+(`"12"`, a quote inside doubled). Parquet columns are typed: integer columns give integers,
+string columns symbols.
+
+Invariant: nothing is kept per fact but its tuple: no syntax node, no span. Files are read
+column by column: a column of plain integers is converted by one `map(int, ...)`, and each
+distinct symbol is interned once.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from itertools import repeat
+from pathlib import Path
+
+from crl.errors import InputError, ProgramError, Source, Span
+from crl.program.arith import MAX_DIGITS
+from crl.syntax import nodes as n
+
+MAX_FILE_BYTES = 1 << 30
+"""The largest fact file crl reads (1 GiB, about 80 million short facts): it is read whole."""
+
+MAX_VALUE_CHARS = 10_000
+"""The longest field, in characters; an integer is further limited to 4300 digits (docs/proof-format.md)."""
+
+FORMATS = {".tsv": "tsv", ".facts": "tsv", ".csv": "csv", ".parquet": "parquet"}
+
+_INTEGER = re.compile(r"-?[0-9]+\Z")
+_NOT_DIGITS = re.compile(r"[^-0-9]")
+_CRL_STRING = re.compile(r'"(?:[^"\\\n]|\\.)*"\Z')
+_CSV_FIELD = re.compile(r'"((?:[^"]|"")*)"(?=,|\Z)|([^,"]*)(?=,|\Z)')
+_PREDICATE = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
+
+
+class _Bad(Exception):
+    """A field that is not a value: the field as written, and what is wrong with it."""
+
+    def __init__(self, field: str, message: str, hint: str = ""):
+        super().__init__(message)
+        self.field, self.message, self.hint = field, message, hint
+
+
+def read_facts(path: Path, shown: str, arity: int | None, *, pred: str, span: Span | None = None,
+               where: Span | None = None) -> set[tuple]:
+    """The rows of the fact file `path` (named `shown` in errors, as the user wrote it) for `pred`.
+
+    `arity` is the program's arity of `pred` (None: the file's first line decides); `span` is the
+    directive that named the file, `where` where the program fixed the arity.
+
+    >>> import tempfile, pathlib
+    >>> file = pathlib.Path(tempfile.mkdtemp()) / "edge.tsv"
+    >>> _ = file.write_text('a\\t1\\n"12"\\tNew York\\n')
+    >>> sorted(read_facts(file, "edge.tsv", 2, pred="edge"), key=str)
+    [('12', 'New York'), ('a', 1)]
+    """
+    kind = FORMATS.get(path.suffix.lower())
+    if kind is None:
+        raise InputError(f"cannot tell the format of {shown}: its name ends in neither "
+                         f"{', '.join(FORMATS)}", span, hint="rename the file, e.g. edge.tsv for tab-separated facts")
+    data = _read_bytes(path, shown, span)
+    if arity == 0:
+        raise ProgramError(f"{pred} has no arguments, and a fact file holds facts of one or more", span,
+                           code="arity_mismatch", hint=f"write the fact `{pred}.` in the program instead")
+    if kind == "parquet":
+        return _parquet(path, shown, arity, pred, span)
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        source = Source(shown, data[:exc.start].decode("utf-8", "replace"))
+        raise InputError(f"{shown} is not UTF-8 text (byte {exc.start})", Span(source, line, col, line, col + 1),
+                         hint="save the file as UTF-8") from None
+    return _text(text.removeprefix("\ufeff"), shown, arity, pred, where, "\t" if kind == "tsv" else ",")
+
+
+def _read_bytes(path: Path, shown: str, span: Span | None) -> bytes:
+    try:
+        if path.is_dir():
+            raise InputError(f"{shown} is a directory, not a fact file", span)
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise InputError(f"{shown} has {size:,} bytes, more than a fact file may ({MAX_FILE_BYTES:,})", span,
+                             hint="split it into several files, or keep the data in a database")
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"no such fact file: {shown}", span, hint="check the path; an #input path is relative "
+                         "to the file holding the directive" if span else "check the path") from None
+    except OSError as exc:
+        raise InputError(f"cannot read {shown}: {exc.strerror}", span) from None
+
+
+def _text(text: str, shown: str, arity: int | None, pred: str, where: Span | None, sep: str) -> set[tuple]:
+    if "\r" in text:
+        text = text.replace("\r\n", "\n").removesuffix("\r")
+    lines = text.split("\n")
+    if "" in lines:
+        lines = [line for line in lines if line]
+    if not lines:
+        return set()
+    source = Source(shown, text)
+    if sep == "," and '"' in text:
+        return _quoted_csv(lines, source, arity, pred, where)
+    separators = set(map(str.count, lines, repeat(sep)))
+    if arity is None:
+        arity = lines[0].count(sep) + 1
+    if separators != {arity - 1}:
+        _locate_arity(lines, source, arity, pred, where, sep)
+    fields = sep.join(lines).split(sep)
+    columns = [fields[j::arity] for j in range(arity)]
+    try:
+        converted = [_column(column, sep == "\t") for column in columns]
+    except _Bad as bad:
+        raise _locate_value(lines, source, bad, sep) from None
+    return set(zip(*converted))
+
+
+def _column(column: list[str], quoting: bool) -> list:
+    """The values of one column: integers at C speed when every field is one, else field by field."""
+    joined = "".join(column)
+    longest = max(map(len, column))
+    if longest > MAX_VALUE_CHARS:
+        field = next(f for f in column if len(f) == longest)
+        raise _Bad(field, f"a field of {longest:,} characters is longer than crl reads ({MAX_VALUE_CHARS:,})")
+    if _NOT_DIGITS.search(joined) is None:
+        try:
+            values = list(map(int, column))
+        except ValueError:
+            pass  # a field such as "-" or "1-2": a symbol, found below
+        else:
+            if longest > MAX_DIGITS:
+                _check_values(column, values)
+            return values
+    return _by_field(column, quoting and '"' in joined)
+
+
+def _by_field(column: list[str], quoting: bool) -> list:
+    from crl.program.program import value_problem
+
+    seen: dict[str, int | str] = {}
+    out = []
+    for field in column:
+        value = seen.get(field)
+        if value is None:
+            if _INTEGER.match(field):
+                value = int(field)
+            elif quoting and field.startswith('"'):
+                if not _CRL_STRING.match(field):
+                    raise _Bad(field, "a field that starts with '\"' is a quoted symbol, and this one is not closed "
+                               "as one", 'write it as a crl string, e.g. "New \\"York\\"", or drop the quotes')
+                value = sys.intern(_unescape(field))
+            else:
+                value = sys.intern(field)
+            problem = value_problem(value)
+            if problem:
+                raise _Bad(field, f"the value {problem}")
+            seen[field] = value
+        out.append(value)
+    return out
+
+
+def _check_values(column: list[str], values: list[int]) -> None:
+    from crl.program.program import value_problem
+
+    for field, value in zip(column, values):
+        problem = value_problem(value)
+        if problem:
+            raise _Bad(field, f"the value {problem}", "keep integers within the limit of docs/proof-format.md")
+
+
+def _unescape(literal: str) -> str:
+    table = {"n": "\n", "t": "\t", '"': '"', "\\": "\\"}
+    return re.sub(r"\\(.)", lambda m: table.get(m.group(1), m.group(1)), literal[1:-1])
+
+
+def _locate_arity(lines: list[str], source: Source, arity: int, pred: str, where: Span | None, sep: str):
+    """Raise arity_mismatch at the first line without `arity` fields (in text order of the file)."""
+    number = 0
+    for line in source.text.split("\n"):
+        number += 1
+        if line and line.count(sep) != arity - 1:
+            fields = line.count(sep) + 1
+            col = len(line) + 1 if fields < arity else _nth(line, sep, arity) + 1
+            notes = ((f"{pred} has {arity} argument{'s' * (arity != 1)} here", where),) if where else ()
+            raise ProgramError(f"this line has {fields} field{'s' * (fields != 1)}, but {pred} has arity {arity}",
+                               Span(source, number, col, number, col + 1), code="arity_mismatch", notes=notes,
+                               hint="separate fields with a tab in .tsv, a comma in .csv; one fact a line"
+                                    if sep == "\t" else "separate fields with a comma; quote a field that holds one")
+    raise AssertionError("no line has the wrong number of fields")
+
+
+def _nth(line: str, sep: str, count: int) -> int:
+    """The offset after the `count`-th separator of `line`."""
+    at = -1
+    for _ in range(count):
+        at = line.index(sep, at + 1)
+    return at + 1
+
+
+def _locate_value(lines: list[str], source: Source, bad: _Bad, sep: str) -> InputError:
+    """The error for the first occurrence of the bad field, at its line and column."""
+    number = 0
+    for line in source.text.split("\n"):
+        number += 1
+        col = 1
+        for field in line.split(sep):
+            if field == bad.field:
+                return InputError(bad.message, Span(source, number, col, number, col + max(1, len(field))),
+                                  code="bad_value", hint=bad.hint)
+            col += len(field) + 1
+    return InputError(bad.message, code="bad_value", hint=bad.hint)
+
+
+def _quoted_csv(lines: list[str], source: Source, arity: int | None, pred: str, where: Span | None) -> set[tuple]:
+    """CSV with quoted fields, line by line (RFC 4180 quoting, without fields that span lines)."""
+    from crl.program.program import value_problem
+
+    rows = set()
+    numbers = [i for i, line in enumerate(source.text.split("\n"), 1) if line]
+    for number, line in zip(numbers, lines):
+        row, col = [], 0
+        while True:
+            match = _CSV_FIELD.match(line, col)
+            if match is None:
+                span = Span(source, number, col + 1, number, col + 2)
+                raise InputError("a quote inside a field that is not quoted, or a quoted field not closed on its line",
+                                 span, hint='quote the whole field and double a quote inside it: "say ""hi"""')
+            quoted, plain = match.group(1), match.group(2)
+            value = sys.intern(quoted.replace('""', '"')) if quoted is not None else (
+                int(plain) if _INTEGER.match(plain) else sys.intern(plain))
+            problem = value_problem(value) if len(match.group()) <= MAX_VALUE_CHARS else \
+                f"is a field of {len(match.group()):,} characters, longer than crl reads ({MAX_VALUE_CHARS:,})"
+            if problem:
+                raise InputError(f"the value {problem}", Span(source, number, col + 1, number, match.end() + 1),
+                                 code="bad_value")
+            row.append(value)
+            col = match.end()
+            if col == len(line):
+                break
+            col += 1  # the comma
+        if arity is None:
+            arity = len(row)
+        if len(row) != arity:
+            notes = ((f"{pred} has {arity} argument{'s' * (arity != 1)} here", where),) if where else ()
+            raise ProgramError(f"this line has {len(row)} field{'s' * (len(row) != 1)}, but {pred} has arity "
+                               f"{arity}", Span(source, number, 1, number, len(line) + 1), code="arity_mismatch",
+                               notes=notes, hint="separate fields with a comma; quote a field that holds one")
+        rows.add(tuple(row))
+    return rows
+
+
+def _parquet(path: Path, shown: str, arity: int | None, pred: str, span: Span | None) -> set[tuple]:
+    try:
+        import pyarrow.parquet as pq
+        import pyarrow.types as pt
+    except ImportError:
+        raise InputError(f"reading {shown} needs pyarrow, which is not installed", span,
+                         hint="pip install 'crl[parquet]'") from None
+    try:
+        table = pq.read_table(path)
+    except Exception as exc:  # pyarrow raises its own hierarchy for a file that is not Parquet
+        raise InputError(f"cannot read {shown} as Parquet: {exc}", span) from None
+    if arity is not None and table.num_columns != arity:
+        raise ProgramError(f"{shown} has {table.num_columns} columns, but {pred} has arity {arity}", span,
+                           code="arity_mismatch")
+    columns = []
+    for j, (name, column) in enumerate(zip(table.column_names, table.columns), 1):
+        where = f"{shown}: column {j} ({name})"
+        if column.null_count:
+            raise InputError(f"{where} has {column.null_count} empty (null) values; a fact has a value in every "
+                             "argument", span)
+        if pt.is_integer(column.type):
+            columns.append(column.to_pylist())
+        elif pt.is_string(column.type) or pt.is_large_string(column.type):
+            values = column.to_pylist()
+            longest = max(map(len, values), default=0)
+            if longest > MAX_VALUE_CHARS:
+                raise InputError(f"{where} holds a value of {longest:,} characters, longer than crl reads "
+                                 f"({MAX_VALUE_CHARS:,})", span)
+            columns.append(list(map(sys.intern, values)))
+        else:
+            raise InputError(f"{where} is of type {column.type}; crl reads integer and string columns", span,
+                             hint="cast the column to int64 or string before writing the file")
+    return set(zip(*columns))
+
+
+def folder_inputs(folder: str | Path) -> list[n.Input]:
+    """One `Input` (without a span) per fact file of `folder`: PRED.tsv, PRED.facts, PRED.csv or PRED.parquet.
+
+    Other files are ignored; two files for one predicate, or a file name that is not a predicate
+    name, are errors.
+    """
+    root = Path(folder)
+    if not root.is_dir():
+        raise InputError(f"--facts {folder}: {'no such folder' if not root.exists() else 'not a folder'}",
+                         hint="--facts names a folder holding PRED.tsv or PRED.csv files")
+    found: dict[str, Path] = {}
+    for path in sorted(root.iterdir()):
+        if path.suffix.lower() not in FORMATS:
+            continue
+        pred = path.stem
+        if not _PREDICATE.match(pred) or pred in n.RESERVED:
+            raise InputError(f"{path}: {pred!r} is not a predicate name", hint="name fact files after their "
+                             "predicate, a lowercase name: edge.tsv")
+        if pred in found:
+            raise InputError(f"two fact files for {pred}: {found[pred]} and {path}", hint="keep one of them")
+        found[pred] = path
+    return [n.Input(pred, str(path)) for pred, path in found.items()]
