@@ -33,8 +33,8 @@ def _exit_table() -> str:
     return "exit codes:\n" + "\n".join(f"  {code:<4} {meaning}" for code, meaning in EXIT_CODES.items())
 
 
-def _load(paths):
-    return api.load(*paths)
+def _load(paths, facts=None):
+    return api.load(*paths, facts=facts)
 
 
 def _output(path: str | None) -> str | None:
@@ -56,7 +56,7 @@ def _distinct(*paths: str | None) -> None:
 
 
 def cmd_run(args) -> int:
-    answers = api.answer(_load(args.files), args.query, every=args.all, proofs=not args.no_proofs)
+    answers = api.answer(_load(args.files, args.facts), args.query, every=args.all, proofs=not args.no_proofs)
     with api.writing(None) as out:
         answers.write(out, args.format, count=args.count)
     return 0
@@ -73,7 +73,7 @@ def cmd_prove(args) -> int:
         raise UsageError("--certify writes a certificate, and needs -o FILE for it", hint="add -o cert.json")
     if args.certify and ";" in args.goal:
         raise UsageError("--certify certifies one goal, not a chain", hint="give one goal")
-    program = _load(args.files)
+    program = _load(args.files, args.facts)
     try:
         proved = api.prove(program, args.goal, every=args.all)
     except CrlError as exc:
@@ -90,7 +90,7 @@ def cmd_prove(args) -> int:
 
 
 def cmd_check(args) -> int:
-    results = api.check_file(args.proof, program=_load([args.program]) if args.program else None)
+    results = api.check_file(args.proof, program=_load([args.program], args.facts) if args.program else None)
     if len(results) == 1:
         api.write(None, results[0].message + "\n")
     else:
@@ -101,7 +101,7 @@ def cmd_check(args) -> int:
 def cmd_plan(args) -> int:
     output, svg, certify = _output(args.output), _output(args.svg), _output(args.certify)
     _distinct(output, svg, certify)
-    program = _load(args.files)
+    program = _load(args.files, args.facts)
     if api.has_agents(program) and (args.via is not None or svg or certify):
         raise UsageError("--via, --svg and --certify are for a world with one agent",
                          hint="a world with agents takes --format, --map and -o")
@@ -197,6 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-proofs", action="store_true", help="do not record provenance (faster, less memory)")
     run.add_argument("--count", action="store_true", help="print how many answers and facts, not the facts "
                      "(in the chosen --format)")
+    run.add_argument("--facts", metavar="DIR", help="also read the facts of each predicate from DIR/PRED.tsv, "
+                     "PRED.csv or PRED.parquet")
     run.set_defaults(handler=cmd_run)
 
     show = sub.add_parser("show", help="print what a stage made of a program",
@@ -219,6 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "proofs, which crl check reads)")
     prove.add_argument("--certify", action="store_true", help="when GOAL is not derivable, write a certificate of "
                        "that to -o FILE (docs/proof-format.md, Certificates)")
+    prove.add_argument("--facts", metavar="DIR", help="also read the facts of each predicate from DIR/PRED.tsv, "
+                       "PRED.csv or PRED.parquet")
     prove.set_defaults(handler=cmd_prove)
 
     check = sub.add_parser("check", help="verify a proof file with the independent checker",
@@ -228,6 +232,8 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("proof", metavar="proof.json")
     check.add_argument("--program", metavar="FILE.crl", help="also verify that the proof's program is this one "
                        "(uses crl's parser)")
+    check.add_argument("--facts", metavar="DIR", help="with --program: its facts from DIR/PRED.tsv, PRED.csv or "
+                       "PRED.parquet")
     check.set_defaults(handler=cmd_check)
 
     plan = sub.add_parser("plan", help="the shortest plan of a gridworld, each step justified by its proof",
@@ -245,6 +251,8 @@ def build_parser() -> argparse.ArgumentParser:
                            f"wide and tall)")
     plan.add_argument("--certify", metavar="CERT.json", help="write a certificate that the plan is shortest (or "
                       "that the world is unsolvable) here; with --via, that each segment is")
+    plan.add_argument("--facts", metavar="DIR", help="also read the facts of each predicate from DIR/PRED.tsv, "
+                      "PRED.csv or PRED.parquet")
     plan.set_defaults(handler=cmd_plan)
 
     export = sub.add_parser("export", help="a proof file for another proof checker (Coq)",
