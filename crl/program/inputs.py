@@ -25,7 +25,7 @@ from itertools import repeat
 from pathlib import Path
 
 from crl.errors import InputError, ProgramError, Source, Span
-from crl.program.arith import MAX_DIGITS
+from crl.program.arith import INT_LIMIT, MAX_DIGITS
 from crl.syntax import nodes as n
 
 MAX_FILE_BYTES = 1 << 30
@@ -133,14 +133,12 @@ def _column(column: list[str], quoting: bool) -> list:
     if longest > MAX_VALUE_CHARS:
         field = next(f for f in column if len(f) == longest)
         raise _Bad(field, f"a field of {longest:,} characters is longer than crl reads ({MAX_VALUE_CHARS:,})")
-    if _NOT_DIGITS.search(joined) is None:
+    if longest <= MAX_DIGITS and _NOT_DIGITS.search(joined) is None:
         try:
             values = list(map(int, column))
         except ValueError:
             pass  # a field such as "-" or "1-2": a symbol, found below
         else:
-            if longest > MAX_DIGITS:
-                _check_values(column, values)
             return values
     return _by_field(column, quoting and '"' in joined)
 
@@ -154,7 +152,7 @@ def _by_field(column: list[str], quoting: bool) -> list:
         value = seen.get(field)
         if value is None:
             if _INTEGER.match(field):
-                value = int(field)
+                value = _integer(field)
             elif quoting and field.startswith('"'):
                 if not _CRL_STRING.match(field):
                     raise _Bad(field, "a field that starts with '\"' is a quoted symbol, and this one is not closed "
@@ -170,13 +168,15 @@ def _by_field(column: list[str], quoting: bool) -> list:
     return out
 
 
-def _check_values(column: list[str], values: list[int]) -> None:
+def _integer(field: str) -> int:
+    """The integer of a field of digits; past the limit the digits alone are the error, since converting
+    them would take time quadratic in their number."""
     from crl.program.program import value_problem
 
-    for field, value in zip(column, values):
-        problem = value_problem(value)
-        if problem:
-            raise _Bad(field, f"the value {problem}", "keep integers within the limit of docs/proof-format.md")
+    if len(field) - field.startswith("-") > MAX_DIGITS:
+        raise _Bad(field, f"the value {value_problem(INT_LIMIT)}", "keep integers within the limit of "
+                   "docs/proof-format.md")
+    return int(field)
 
 
 def _unescape(literal: str) -> str:
@@ -195,8 +195,8 @@ def _locate_arity(lines: list[str], source: Source, arity: int, pred: str, where
             notes = ((f"{pred} has {arity} argument{'s' * (arity != 1)} here", where),) if where else ()
             raise ProgramError(f"this line has {fields} field{'s' * (fields != 1)}, but {pred} has arity {arity}",
                                Span(source, number, col, number, col + 1), code="arity_mismatch", notes=notes,
-                               hint="separate fields with a tab in .tsv, a comma in .csv; one fact a line"
-                                    if sep == "\t" else "separate fields with a comma; quote a field that holds one")
+                               hint="separate fields with one tab; one fact a line" if sep == "\t"
+                               else "separate fields with a comma; quote a field that holds one")
     raise AssertionError("no line has the wrong number of fields")
 
 
@@ -237,13 +237,17 @@ def _quoted_csv(lines: list[str], source: Source, arity: int | None, pred: str, 
                 raise InputError("a quote inside a field that is not quoted, or a quoted field not closed on its line",
                                  span, hint='quote the whole field and double a quote inside it: "say ""hi"""')
             quoted, plain = match.group(1), match.group(2)
-            value = sys.intern(quoted.replace('""', '"')) if quoted is not None else (
-                int(plain) if _INTEGER.match(plain) else sys.intern(plain))
-            problem = value_problem(value) if len(match.group()) <= MAX_VALUE_CHARS else \
-                f"is a field of {len(match.group()):,} characters, longer than crl reads ({MAX_VALUE_CHARS:,})"
-            if problem:
-                raise InputError(f"the value {problem}", Span(source, number, col + 1, number, match.end() + 1),
-                                 code="bad_value")
+            span = Span(source, number, col + 1, number, match.end() + 1)
+            if len(match.group()) > MAX_VALUE_CHARS:
+                raise InputError(f"a field of {len(match.group()):,} characters is longer than crl reads "
+                                 f"({MAX_VALUE_CHARS:,})", span, code="bad_value")
+            try:
+                value = sys.intern(quoted.replace('""', '"')) if quoted is not None else (
+                    _integer(plain) if _INTEGER.match(plain) else sys.intern(plain))
+            except _Bad as bad:
+                raise InputError(bad.message, span, code="bad_value", hint=bad.hint) from None
+            if problem := value_problem(value):
+                raise InputError(f"the value {problem}", span, code="bad_value")
             row.append(value)
             col = match.end()
             if col == len(line):

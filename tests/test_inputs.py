@@ -1,0 +1,195 @@
+"""Facts from files (crl/program/inputs.py): `#input PRED "FILE"` and `--facts DIR`, in TSV, CSV and Parquet.
+
+What is pinned: which fields are integers and which symbols, quoting in both formats, empty lines,
+CRLF and a byte-order mark, every error at file:line:col with exit 2, and (a property) that rows
+written as a TSV file, as a CSV file and as crl facts give one model.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import crl
+from crl import cli
+from crl.program import inputs
+from crl.syntax.nodes import format_fact
+
+RULES = "path(X, Y) :- edge(X, Y).\npath(X, Z) :- path(X, Y), edge(Y, Z).\n"
+
+
+def program(tmp_path, files: dict[str, str | bytes], text: str = '#input edge "edge.tsv"\n' + RULES):
+    for name, content in files.items():
+        path = tmp_path / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(content if isinstance(content, bytes) else content.encode("utf-8"))
+    (tmp_path / "main.crl").write_text(text, encoding="utf-8")
+    return crl.load(tmp_path / "main.crl")
+
+
+def error(tmp_path, files, text='#input edge "edge.tsv"\n' + RULES) -> crl.CrlError:
+    with pytest.raises(crl.CrlError) as info:
+        program(tmp_path, files, text)
+    return info.value
+
+
+def test_integers_are_integers_and_every_other_field_is_a_symbol(tmp_path):
+    tsv = 'a\t1\n-3\t007\n"12"\tNew York\n+5\t1_000\n-\t1-2\n"say \\"hi\\"\\tthere"\t""\n'
+    facts = program(tmp_path, {"edge.tsv": tsv}).facts["edge"]
+    assert facts == {("a", 1), (-3, 7), ("12", "New York"), ("+5", "1_000"), ("-", "1-2"),
+                     ('say "hi"\tthere', "")}
+
+
+def test_csv_quotes_as_rfc_4180_a_quoted_field_is_always_a_symbol(tmp_path):
+    text = '#input edge "edge.csv"\n' + RULES
+    rows = 'a,1\n"12",12\n"with\ttab, and comma","say ""hi"""\nplain\ttab,"-4"\n'
+    facts = program(tmp_path, {"edge.csv": rows}, text).facts["edge"]
+    assert facts == {("a", 1), ("12", 12), ("with\ttab, and comma", 'say "hi"'), ("plain\ttab", "-4")}
+
+
+def test_empty_lines_crlf_and_a_byte_order_mark_are_not_data(tmp_path):
+    data = "\ufeffa\tb\r\n\r\n\nb\tc\r\n\n".encode("utf-8")
+    model = crl.evaluate(program(tmp_path, {"edge.tsv": data}))
+    assert model.facts("path") == {("a", "b"), ("b", "c"), ("a", "c")}
+
+
+def test_paths_are_relative_to_the_file_with_the_directive_and_may_go_up(tmp_path):
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "edge.tsv").write_text("1\t2\n", encoding="utf-8")
+    (tmp_path / "src").mkdir()
+    (tmp_path / "src" / "lib.crl").write_text('#input edge "../data/edge.tsv"\n', encoding="utf-8")
+    (tmp_path / "main.crl").write_text('#include "src/lib.crl"\n' + RULES, encoding="utf-8")
+    assert crl.evaluate(crl.load(tmp_path / "main.crl")).facts("path") == {(1, 2)}
+    (tmp_path / "data" / "edge.tsv").write_text("1\t2\t3\n", encoding="utf-8")
+    with pytest.raises(crl.CrlError) as info:
+        crl.load(tmp_path / "main.crl")
+    assert str(info.value).startswith("../data/edge.tsv:1:5: error[arity_mismatch]")  # named as written
+
+
+@pytest.mark.parametrize("name,content,where", [
+    ("edge.tsv", "a\tb\nb\tc\nc\td\te\n", "edge.tsv:3:5: error[arity_mismatch]: this line has 3 fields, but edge "
+                                          "has arity 2"),
+    ("edge.tsv", "a\tb\n\nonly\n", "edge.tsv:3:5: error[arity_mismatch]: this line has 1 field"),
+    ("edge.tsv", 'a\tb\nc\t"open\n', "edge.tsv:2:3: error[bad_value]: a field that starts with '\"'"),
+    ("edge.tsv", "a\t" + "9" * 4301 + "\n", "edge.tsv:1:3: error[bad_value]: the value is an integer of more "
+                                            "than 4300 digits"),
+    ("edge.tsv", "a\tb\n" + "x" * 10_001 + "\tb\n", "edge.tsv:2:1: error[bad_value]: a field of 10,001 characters"),
+    ("edge.csv", 'a,b\nc,"d"x\n', "edge.csv:2:3: error[input_error]: a quote inside a field"),
+    ("edge.csv", 'a,b\n"c",d,e\n', "edge.csv:2:1: error[arity_mismatch]: this line has 3 fields"),
+    ("edge.tsv", b"a\tb\nc\t\xff\n", "edge.tsv:2:3: error[input_error]: edge.tsv is not UTF-8 text (byte 6)"),
+])
+def test_a_bad_line_is_reported_at_its_file_line_and_column(tmp_path, name, content, where):
+    exc = error(tmp_path, {name: content}, f'#input edge "{name}"\n' + RULES)
+    assert str(exc).startswith(where)
+    assert exc.exit_code == 2
+
+
+def test_the_arity_the_program_gives_is_noted(tmp_path):
+    exc = error(tmp_path, {"edge.tsv": "a\tb\tc\n"})
+    assert "edge.tsv:1:5: error[arity_mismatch]: this line has 3 fields, but edge has arity 2" in str(exc)
+    assert "main.crl:2:15: note: edge has 2 arguments here" in str(exc)
+
+
+@pytest.mark.parametrize("setup,message", [
+    (lambda d: None, "main.crl:1:1: error[input_error]: no such fact file: edge.tsv"),
+    (lambda d: (d / "edge.tsv").mkdir(), "main.crl:1:1: error[input_error]: edge.tsv is a directory"),
+    (lambda d: (d / "edge.txt").write_text("a\tb\n"), "main.crl:1:1: error[input_error]: cannot tell the format of "
+                                                      "edge.txt"),
+])
+def test_a_file_that_is_not_there_or_not_a_fact_file_is_reported_at_the_directive(tmp_path, setup, message):
+    setup(tmp_path)
+    name = "edge.txt" if "txt" in message else "edge.tsv"
+    exc = error(tmp_path, {}, f'#input edge "{name}"\n' + RULES)
+    assert str(exc).startswith(str(tmp_path / message.split(":")[0]) + message[len("main.crl"):])
+
+
+def test_a_file_too_large_is_refused_before_it_is_read(tmp_path, monkeypatch):
+    monkeypatch.setattr(inputs, "MAX_FILE_BYTES", 10)
+    exc = error(tmp_path, {"edge.tsv": "a\tb\nc\td\ne\tf\n"})
+    assert "edge.tsv has 12 bytes, more than a fact file may (10)" in str(exc)
+    assert exc.code == "input_error"
+
+
+def test_the_facts_folder_reads_a_file_per_predicate_the_program_mentions(tmp_path):
+    folder = tmp_path / "facts"
+    folder.mkdir()
+    (folder / "edge.tsv").write_text("a\tb\nb\tc\n", encoding="utf-8")
+    (folder / "README.md").write_text("not facts\n", encoding="utf-8")
+    (tmp_path / "main.crl").write_text(RULES + "edge(c, d).\n", encoding="utf-8")
+    model = crl.evaluate(crl.load(tmp_path / "main.crl", facts=folder))
+    assert ("a", "d") in model.facts("path") and len(model.facts("path")) == 6
+    (folder / "edges.csv").write_text("a,b\n", encoding="utf-8")
+    with pytest.raises(crl.CrlError, match="the program never mentions edges") as info:
+        crl.load(tmp_path / "main.crl", facts=folder)
+    assert info.value.code == "unknown_predicate"
+    (folder / "edges.csv").rename(folder / "edge.csv")
+    with pytest.raises(crl.CrlError, match="two fact files for edge"):
+        crl.load(tmp_path / "main.crl", facts=folder)
+
+
+def test_crl_run_facts_prints_the_answers_and_exits_2_on_a_bad_line(tmp_path, capsys):
+    folder = tmp_path / "facts"
+    folder.mkdir()
+    (folder / "edge.tsv").write_text("a\tb\nb\tc\n", encoding="utf-8")
+    (tmp_path / "main.crl").write_text(RULES + "?- path(a, X).\n", encoding="utf-8")
+    assert cli.main(["run", str(tmp_path / "main.crl"), "--facts", str(folder)]) == 0
+    assert "X = b\nX = c\n(2 answers)" in capsys.readouterr().out
+    assert cli.main(["prove", "path(a, c)", str(tmp_path / "main.crl"), "--facts", str(folder)]) == 0
+    assert "2 axioms" in capsys.readouterr().out
+    (folder / "edge.tsv").write_text("a\tb\nb\n", encoding="utf-8")
+    assert cli.main(["run", str(tmp_path / "main.crl"), "--facts", str(folder)]) == 2
+    assert capsys.readouterr().err.startswith(f"{folder / 'edge.tsv'}:2:2: error[arity_mismatch]")
+    assert cli.main(["run", str(tmp_path / "main.crl"), "--facts", str(tmp_path / "none")]) == 2
+    assert "no such folder" in capsys.readouterr().err
+
+
+def test_parquet_columns_are_typed(tmp_path):
+    pa = pytest.importorskip("pyarrow")
+    pq = pytest.importorskip("pyarrow.parquet")
+    pq.write_table(pa.table({"src": ["a", "12", "c"], "dst": [1, 2, 3]}), tmp_path / "edge.parquet")
+    text = '#input edge "edge.parquet"\n' + RULES
+    assert program(tmp_path, {}, text).facts["edge"] == {("a", 1), ("12", 2), ("c", 3)}
+    pq.write_table(pa.table({"src": ["a"], "dst": [1.5]}), tmp_path / "edge.parquet")
+    assert "column 2 (dst) is of type double" in str(error(tmp_path, {}, text))
+    pq.write_table(pa.table({"src": ["a"]}), tmp_path / "edge.parquet")
+    assert error(tmp_path, {}, text).code == "arity_mismatch"
+
+
+# Symbols of every awkward kind: ones that look like integers, quotes, tabs, newlines, commas, spaces, empty.
+_symbols = st.one_of(st.sampled_from(["12", "-0", "007", "", '"', '"a"', "a\tb", "x\ny", "a,b", " ", "\ufeffz", "\r"]),
+                     st.text(st.characters(blacklist_categories=("Cs",)), max_size=6))
+_values = st.one_of(st.integers(-10**30, 10**30), _symbols)
+_rows = st.lists(st.tuples(_values, _values), max_size=12)
+
+
+def _tsv_field(value) -> str:
+    """A value as the documented TSV field: an integer's digits; a symbol verbatim unless it could read as
+    something else, then as a crl string."""
+    if isinstance(value, int):
+        return str(value)
+    if value and not re.fullmatch("-?[0-9]+", value) and value[0] not in '"\ufeff' and not re.search("[\t\n\r]", value):
+        return value
+    return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\t", "\\t").replace("\n", "\\n") + '"'
+
+
+@given(_rows)
+def test_rows_as_tsv_as_csv_and_as_crl_facts_give_one_model(tmp_path_factory, rows):
+    folder = tmp_path_factory.mktemp("rows")
+    (folder / "edge.tsv").write_text("".join("\t".join(map(_tsv_field, row)) + "\n" for row in rows),
+                                     encoding="utf-8")
+    csv_rows = [row for row in rows if not any(isinstance(v, str) and ("\n" in v or "\r" in v) for v in row)]
+    out = io.StringIO()
+    csv.writer(out, quoting=csv.QUOTE_NONNUMERIC, lineterminator="\n").writerows(csv_rows)
+    (folder / "edge.csv").write_text(out.getvalue(), encoding="utf-8")
+    facts = "".join(format_fact("edge", row) + ".\n" for row in rows)
+    expected = crl.evaluate(crl.parse(RULES + facts)).facts("path")
+    from_tsv = crl.evaluate(crl.parse('#input edge "edge.tsv"\n' + RULES, str(folder / "main.crl")))
+    assert from_tsv.facts("edge") == set(rows)
+    assert from_tsv.facts("path") == expected
+    from_csv = crl.evaluate(crl.parse('#input edge "edge.csv"\n' + RULES, str(folder / "main.crl")))
+    assert from_csv.facts("edge") == set(csv_rows)
