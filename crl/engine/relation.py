@@ -45,7 +45,10 @@ class Relation:
     def add_inputs(self, rows) -> None:
         """Add input facts (provenance None); indexes built later see them, existing ones get them now."""
         if not self.indexes:
-            self.facts.update(dict.fromkeys(rows))
+            if self.facts:
+                self.facts.update(dict.fromkeys(rows))
+            else:  # one dict, not a second one copied into the first: on millions of facts that is the peak
+                self.facts = dict.fromkeys(rows)
             return
         for row in rows:
             if row not in self.facts:

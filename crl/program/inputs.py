@@ -104,26 +104,33 @@ def _read_bytes(path: Path, shown: str, span: Span | None) -> bytes:
 def _text(text: str, shown: str, arity: int | None, pred: str, where: Span | None, sep: str) -> set[tuple]:
     if "\r" in text:
         text = text.replace("\r\n", "\n").removesuffix("\r")
-    lines = text.split("\n")
-    if "" in lines:
-        lines = [line for line in lines if line]
-    if not lines:
-        return set()
     source = Source(shown, text)
+    body = text.removesuffix("\n")
+    lines = body.split("\n")
+    blank = "" in lines
+    if blank:
+        lines = [line for line in lines if line]
+        if not lines:
+            return set()
     if sep == "," and '"' in text:
         return _quoted_csv(lines, source, arity, pred, where)
-    separators = set(map(str.count, lines, repeat(sep)))
     if arity is None:
         arity = lines[0].count(sep) + 1
-    if separators != {arity - 1}:
-        _locate_arity(lines, source, arity, pred, where, sep)
-    fields = sep.join(lines).split(sep)
+    if set(map(str.count, lines, repeat(sep))) != {arity - 1}:
+        _locate_arity(source, arity, pred, where, sep)
+    # Every line has `arity` fields, so the fields of the whole file, in order, are the rows' values
+    # one after another. Intermediate lists are dropped as soon as they are used: they, not the
+    # rows, set the peak memory of a large file.
+    fields = (sep.join(lines) if blank else body.replace("\n", sep)).split(sep)
+    del lines, body
     columns = [fields[j::arity] for j in range(arity)]
+    del fields
     try:
-        converted = [_column(column, sep == "\t") for column in columns]
+        for j in range(arity):
+            columns[j] = _column(columns[j], sep == "\t")
     except _Bad as bad:
-        raise _locate_value(lines, source, bad, sep) from None
-    return set(zip(*converted))
+        raise _locate_value(source, bad, sep) from None
+    return set(zip(*columns))
 
 
 def _column(column: list[str], quoting: bool) -> list:
@@ -184,7 +191,7 @@ def _unescape(literal: str) -> str:
     return re.sub(r"\\(.)", lambda m: table.get(m.group(1), m.group(1)), literal[1:-1])
 
 
-def _locate_arity(lines: list[str], source: Source, arity: int, pred: str, where: Span | None, sep: str):
+def _locate_arity(source: Source, arity: int, pred: str, where: Span | None, sep: str):
     """Raise arity_mismatch at the first line without `arity` fields (in text order of the file)."""
     number = 0
     for line in source.text.split("\n"):
@@ -208,7 +215,7 @@ def _nth(line: str, sep: str, count: int) -> int:
     return at + 1
 
 
-def _locate_value(lines: list[str], source: Source, bad: _Bad, sep: str) -> InputError:
+def _locate_value(source: Source, bad: _Bad, sep: str) -> InputError:
     """The error for the first occurrence of the bad field, at its line and column."""
     number = 0
     for line in source.text.split("\n"):

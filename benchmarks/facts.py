@@ -1,0 +1,136 @@
+"""How fast crl reads facts from a file, and what each costs in memory, against a plain set-of-tuples reader.
+
+    python benchmarks/facts.py --facts 5000000 --repeat 3        # whole processes: seconds, CPU, peak RSS
+    python benchmarks/facts.py --facts 200000 --breakdown         # in process: bytes per fact, by structure
+
+Writes DIR/edge.tsv with N distinct random edges between N/5 integer nodes (seed 1), then measures, each as its own
+process through measure.py (interleaved, median of --repeat):
+- `crl run trivial.crl --facts DIR --count` (proofs on, the default) on `into_one(X) :- edge(X, 1).`, which
+  derives a handful of facts: the run is the facts' loading;
+- a plain reader, `len({tuple(map(int, line.split("\\t"))) for line in file})`: the set of tuples any Python
+  program would hold;
+- with --crl-text, `crl run` on the same facts written as `edge(a, b).` lines (the grammar's fast path).
+`--breakdown` loads the program in this process and counts, with tracemalloc, what the program's fact sets, the
+engine's relation and its index, and provenance hold per fact.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+PROGRAM = "into_one(X) :- edge(X, 1).\n"
+PLAIN = ("import sys\nwith open(sys.argv[1], encoding='utf-8') as f:\n"
+         "    rows = {tuple(map(int, line.split('\\t'))) for line in f}\nprint(len(rows))\n")
+
+
+def write_facts(folder: Path, n: int) -> int:
+    """DIR/edge.tsv with `n` distinct random edges over n // 5 nodes; returns how many were written."""
+    rng = random.Random(1)
+    nodes = max(2, n // 5)
+    edges: set[tuple[int, int]] = set()
+    while len(edges) < n:
+        edges.add((rng.randrange(nodes), rng.randrange(nodes)))
+    with open(folder / "edge.tsv", "w", encoding="utf-8") as f:
+        f.write("".join(f"{a}\t{b}\n" for a, b in edges))
+    (folder / "trivial.crl").write_text(PROGRAM, encoding="utf-8")
+    (folder / "plain.py").write_text(PLAIN, encoding="utf-8")
+    return len(edges)
+
+
+def measure(cmd: list[str], folder: Path, timeout: float) -> dict:
+    wrapper = [sys.executable, "-I", "-S", str(HERE / "measure.py"), str(folder / "out"), str(folder / "err"),
+               str(timeout), "--", *cmd]
+    result = json.loads(subprocess.run(wrapper, capture_output=True, text=True, check=True).stdout)
+    if result["returncode"] != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed: {(folder / 'err').read_text()[-500:]}")
+    result["out"] = (folder / "out").read_text().strip()
+    return result
+
+
+def breakdown(folder: Path, n: int) -> None:
+    """Bytes per fact held by each structure, counted by tracemalloc in this process."""
+    import gc
+    import tracemalloc
+
+    import crl
+    from crl.engine.evaluate import make_relations
+
+    gc.collect()
+    tracemalloc.start()
+    base = tracemalloc.get_traced_memory()[0]
+    program = crl.load(folder / "trivial.crl", facts=folder)
+    loaded = tracemalloc.get_traced_memory()[0]
+    relations = make_relations(program)
+    in_relation = tracemalloc.get_traced_memory()[0]
+    relations["edge"].index((1,))
+    indexed = tracemalloc.get_traced_memory()[0]
+    peak = tracemalloc.get_traced_memory()[1]
+    del relations
+    model = crl.evaluate(program)
+    evaluated = tracemalloc.get_traced_memory()[0]
+    tracemalloc.stop()
+    facts = len(program.facts["edge"])
+    print(f"{facts} facts ({n} asked for); bytes per fact:")
+    print(f"  the program's fact set (tuples, their integers, the set): {(loaded - base) / facts:7.1f}")
+    print(f"  the engine's relation (a dict of the same tuples):        {(in_relation - loaded) / facts:7.1f}")
+    print(f"  one hash index on one position:                           {(indexed - in_relation) / facts:7.1f}")
+    print(f"  the evaluated model, proofs on (relation, index, derived): {(evaluated - loaded) / facts:7.1f}")
+    print(f"  peak while loading, per fact:                             {(peak - base) / facts:7.1f}")
+    print(f"  derived: {len(model.facts('into_one'))} into_one facts")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--facts", type=int, default=5_000_000, metavar="N")
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--crl-text", action="store_true", help="also run crl on the facts written as .crl lines")
+    parser.add_argument("--breakdown", action="store_true", help="bytes per fact by structure, in process")
+    parser.add_argument("--workdir", metavar="DIR", help="keep the files here (default: a temporary folder)")
+    parser.add_argument("--timeout", type=float, default=600)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(args.workdir or tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        n = write_facts(folder, args.facts)
+        if args.breakdown:
+            breakdown(folder, n)
+            return
+        crl_bin = str(Path(sys.executable).parent / "crl")
+        engines = {"crl --facts": [sys.executable, crl_bin, "run", str(folder / "trivial.crl"), "--facts",
+                                   str(folder), "--count"],
+                   "plain set of tuples": [sys.executable, str(folder / "plain.py"), str(folder / "edge.tsv")]}
+        if args.crl_text:
+            with open(folder / "text.crl", "w", encoding="utf-8") as f:
+                f.write(PROGRAM + "".join(f"edge({line.replace(chr(9), ',')}).\n"
+                                          for line in (folder / "edge.tsv").read_text().splitlines()))
+            engines["crl .crl facts"] = [sys.executable, crl_bin, "run", str(folder / "text.crl"), "--count"]
+        samples: dict[str, list[dict]] = {name: [] for name in engines}
+        for _ in range(args.repeat):
+            for name, cmd in engines.items():
+                samples[name].append(measure(cmd, folder, args.timeout))
+        print(f"{n:,} facts in edge.tsv ({(folder / 'edge.tsv').stat().st_size / 2**20:.0f} MiB), median of "
+              f"{args.repeat}:")
+        print(f"{'':22}{'seconds':>9}{'cpu s':>8}{'MiB':>7}{'bytes/fact':>12}  output")
+        medians = {}
+        for name, runs in samples.items():
+            seconds = statistics.median(r["seconds"] for r in runs)
+            cpu = statistics.median(r["cpu"] for r in runs)
+            mib = statistics.median(r["maxrss_kib"] for r in runs) / 1024
+            medians[name] = (seconds, cpu, mib)
+            print(f"{name:22}{seconds:9.2f}{cpu:8.2f}{mib:7.0f}{mib * 2**20 / n:12.0f}  {runs[-1]['out'].splitlines()[0]}")
+        crl_s, crl_cpu, crl_mib = medians["crl --facts"]
+        plain_s, plain_cpu, plain_mib = medians["plain set of tuples"]
+        print(f"crl / plain: {crl_s / plain_s:.2f}x the time ({crl_cpu / plain_cpu:.2f}x CPU), "
+              f"{crl_mib / plain_mib:.2f}x the peak memory")
+
+
+if __name__ == "__main__":
+    main()
