@@ -193,3 +193,20 @@ def test_rows_as_tsv_as_csv_and_as_crl_facts_give_one_model(tmp_path_factory, ro
     assert from_tsv.facts("path") == expected
     from_csv = crl.evaluate(crl.parse('#input edge "edge.csv"\n' + RULES, str(folder / "main.crl")))
     assert from_csv.facts("edge") == set(csv_rows)
+
+
+def test_a_program_keeps_no_syntax_node_per_fact_and_rebuilds_from_what_it_keeps(tmp_path):
+    from crl.program.program import build
+    from crl.syntax import nodes as n
+
+    folder = tmp_path / "facts"
+    folder.mkdir()
+    (folder / "edge.tsv").write_text("c\td\n", encoding="utf-8")
+    (tmp_path / "main.crl").write_text(RULES + "edge(a, b). edge(b, c).\nstart(a).\n", encoding="utf-8")
+    loaded = crl.load(tmp_path / "main.crl", facts=folder)
+    assert not [item for item in loaded.items if isinstance(item, n.Rule) and not item.body]
+    rebuilt = build(list(loaded.items))
+    assert rebuilt.facts == loaded.facts == {"edge": {("a", "b"), ("b", "c"), ("c", "d")}, "start": {("a",)}}
+    assert rebuilt.arities["start"][1] == loaded.arities["start"][1]  # the first fact's span, for errors
+    with pytest.raises(crl.CrlError, match="start is used with 2 arguments"):
+        build(list(loaded.items) + list(crl.syntax.parse_text("p(X) :- start(X, X).").items))

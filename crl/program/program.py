@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import functools
 import sys
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
@@ -190,6 +191,16 @@ def value_problem(value) -> str:
     return f"is {value!r}, neither a symbol (str) nor an integer (int)"
 
 
+@dataclass(frozen=True)
+class Written:
+    """The facts a program's text writes of one predicate, folded: what `Program.items` keeps of them.
+    `span` is the first fact's head. `build` reads it as it reads those facts."""
+
+    pred: str
+    rows: frozenset
+    span: Span | None = field(default=None, compare=False)
+
+
 def build(items: list[n.Item], source: str = "inline") -> Program:
     """Lower, fold and check a list of parsed items into a Program."""
     grids = [item for item in items if isinstance(item, n.GridBlock)]
@@ -221,6 +232,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
                                f"and with {known[0]} elsewhere", atom.span, code="arity_mismatch", notes=notes,
                                hint="a predicate has one arity; rename one of them if they are different relations")
 
+    first: dict[str, Span | None] = {}  # where each predicate's first written fact stands
     for item in items:
         if isinstance(item, n.Rule):
             note_arity(item.head)
@@ -238,6 +250,11 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
                         raise ProgramError(f"the fact's value {problem}", item.span, code="bad_value",
                                            hint="keep integers within the limit of docs/proof-format.md")
                 facts.setdefault(item.head.pred, set()).add(row)
+                first.setdefault(item.head.pred, item.head.span)
+        elif isinstance(item, Written):
+            note_arity(n.Atom(item.pred, tuple(map(n.Const, next(iter(item.rows)))), item.span))
+            facts.setdefault(item.pred, set()).update(item.rows)
+            first.setdefault(item.pred, item.span)
         elif isinstance(item, n.Query):
             for lit in item.body:
                 if isinstance(lit, (n.Atom, n.Negation)):
@@ -245,6 +262,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
             query = Query(item.body, item.span, item.text)
             query.clause()  # safety check now, with the query's own span
             queries.append(query)
+    written = [Written(pred, frozenset(facts[pred]), span) for pred, span in first.items()]
     for pred, rows in grid_facts.items():
         known = arities.get(pred)
         arity = len(rows[0]) if rows else 0
@@ -259,7 +277,10 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
         if isinstance(item, n.Input):
             _read_input(item, arities, facts)
     program = Program(rules, facts, queries, arities, world, source)
-    program.items = items
+    # Kept to rebuild the program edited; a written fact is kept folded, not as its syntax node and span
+    # (about 670 bytes a fact), since facts are most of a large program.
+    program.items = [item for item in items if not isinstance(item, Written)
+                     and not (isinstance(item, n.Rule) and not item.body)] + written
     _ = program.strata  # cyclic_negation is a program error: report it when the program is built
     return program
 
@@ -335,7 +356,9 @@ def _mentioned(items: list[n.Item]) -> set[str]:
     """The predicates a program's rules and queries name: the grid facts worth generating."""
     out: set[str] = set()
     for item in items:
-        if isinstance(item, (n.Rule, n.Query)):
+        if isinstance(item, Written):
+            out.add(item.pred)
+        elif isinstance(item, (n.Rule, n.Query)):
             atoms = ([item.head] if isinstance(item, n.Rule) else []) + list(item.body)
             for part in atoms:
                 if isinstance(part, n.Atom):
