@@ -210,3 +210,11 @@ def test_a_program_keeps_no_syntax_node_per_fact_and_rebuilds_from_what_it_keeps
     assert rebuilt.arities["start"][1] == loaded.arities["start"][1]  # the first fact's span, for errors
     with pytest.raises(crl.CrlError, match="start is used with 2 arguments"):
         build(list(loaded.items) + list(crl.syntax.parse_text("p(X) :- start(X, X).").items))
+
+
+@pytest.mark.parametrize("pred", ["wall", "reached"])
+def test_a_world_takes_no_input_file_of_what_its_map_defines_or_its_dynamics_derive(tmp_path, pred):
+    (tmp_path / f"{pred}.tsv").write_text("1\t1\n", encoding="utf-8")
+    exc = error(tmp_path, {}, f'grid {{\n#####\n#S.G#\n#####\n}}\n#input {pred} "{pred}.tsv"\n')
+    assert exc.code == "world_error" and f"an #input of {pred}" in exc.message
+    assert str(exc).startswith(f"{tmp_path / 'main.crl'}:6:1:")

@@ -319,6 +319,10 @@ def _no_clash(items: list[n.Item]) -> None:
 
     derived = {item.head.pred for item in _dynamics_items() if isinstance(item, n.Rule)}
     for item in items:
+        if isinstance(item, n.Input) and (item.pred in grid.VOCABULARY or item.pred in derived):
+            what = "the grid defines" if item.pred in grid.VOCABULARY else "the dynamics derive"
+            raise WorldError(f"an #input of {item.pred}, which {what}: the map and the rules would disagree",
+                             item.span, hint="draw the map instead (docs/gridworld.md)")
         if not isinstance(item, n.Rule):
             continue
         pred = item.head.pred
