@@ -14,7 +14,9 @@ from __future__ import annotations
 import copy
 import functools
 import sys
+from dataclasses import dataclass, field
 from functools import cached_property
+from pathlib import Path
 
 from crl.errors import ProgramError, Source, Span, UsageError, WorldError
 from crl.program import arith
@@ -56,10 +58,15 @@ class Program:
         return build(list(parse_text(text, source).items), source)
 
     @classmethod
-    def from_files(cls, paths) -> Program:
+    def from_files(cls, paths, facts=None) -> Program:
+        """A program from .crl files; `facts` names a folder of fact files (PRED.tsv, ...) to read as well."""
+        from crl.program.inputs import folder_inputs
+
         items: list[n.Item] = []
         for path in paths:
             items.extend(load_items(path))
+        if facts is not None:
+            items.extend(folder_inputs(facts))
         return build(items, ", ".join(str(p) for p in paths))
 
     @cached_property
@@ -154,6 +161,16 @@ def value_problem(value) -> str:
     return f"is {value!r}, neither a symbol (str) nor an integer (int)"
 
 
+@dataclass(frozen=True)
+class Written:
+    """The facts a program's text writes of one predicate, folded: what `Program.items` keeps of them.
+    `span` is the first fact's head. `build` reads it as it reads those facts."""
+
+    pred: str
+    rows: frozenset
+    span: Span | None = field(default=None, compare=False)
+
+
 def build(items: list[n.Item], source: str = "inline") -> Program:
     """Lower, fold and check a list of parsed items into a Program."""
     grids = [item for item in items if isinstance(item, n.GridBlock)]
@@ -186,6 +203,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
                                f"and with {known[0]} elsewhere", atom.span, code="arity_mismatch", notes=notes,
                                hint="a predicate has one arity; rename one of them if they are different relations")
 
+    first: dict[str, Span | None] = {}  # where each predicate's first written fact stands
     for item in items:
         if isinstance(item, n.Rule):
             note_arity(item.head)
@@ -204,6 +222,11 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
                         raise ProgramError(f"the fact's value {problem}", item.span, code="bad_value",
                                            hint="keep integers within the limit of docs/proof-format.md")
                 facts.setdefault(item.head.pred, set()).add(row)
+                first.setdefault(item.head.pred, item.head.span)
+        elif isinstance(item, Written):
+            note_arity(n.Atom(item.pred, tuple(map(n.Const, next(iter(item.rows)))), item.span))
+            facts.setdefault(item.pred, set()).update(item.rows)
+            first.setdefault(item.pred, item.span)
         elif isinstance(item, n.QueryItem):
             for lit in item.body:
                 if isinstance(lit, (n.Atom, n.Negation)):
@@ -211,6 +234,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
             query = Query(item.body, item.span, item.text)
             warnings.extend(existential_warnings(query.clause()))  # safety checked now, with the query's own span
             queries.append(query)
+    written = [Written(pred, frozenset(facts[pred]), span) for pred, span in first.items()]
     for pred, rows in grid_facts.items():
         known = arities.get(pred)
         arity = len(rows[0]) if rows else 0
@@ -221,11 +245,42 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
                                f"{known[0]}", known[1], code="arity_mismatch",
                                hint=f"{pred} is part of the grid vocabulary (docs/gridworld.md); rename your relation")
         facts.setdefault(pred, set()).update(rows)
+    for item in items:
+        if isinstance(item, n.Input):
+            _read_input(item, arities, facts)
     program = Program(rules, facts, queries, arities, world, source)
-    program.items = items
+    # Kept to rebuild the program edited; a written fact is kept folded, not as its syntax node and span
+    # (about 670 bytes a fact), since facts are most of a large program.
+    program.items = [item for item in items if not isinstance(item, Written)
+                     and not (isinstance(item, n.Rule) and not item.body)] + written
     program.warnings = warnings
     _ = program.strata  # cyclic_negation is a program error: report it when the program is built
     return program
+
+
+def _read_input(item: n.Input, arities: dict, facts: dict[str, set]) -> None:
+    """Add the rows of an `#input` file (or, without a span, of a `--facts` folder's file) to `facts`.
+
+    A directive's path is relative to the file holding it; a folder's file must be of a
+    predicate the program mentions, since a misspelt file name would otherwise read as no facts.
+    """
+    from crl.program.inputs import read_facts
+
+    known = arities.get(item.pred)
+    if item.span is None and known is None:
+        raise ProgramError(f"{item.path}: the program never mentions {item.pred}", code="unknown_predicate",
+                           hint="rename the file after a predicate of the program, or move it out of the folder")
+    path = Path(item.span.source.name).parent / item.path if item.span is not None else Path(item.path)
+    rows = read_facts(path, item.path, known[0] if known else None, pred=item.pred, span=item.span,
+                      where=known[1] if known else None)
+    if not rows:
+        return
+    if known is None:
+        arities[item.pred] = (len(next(iter(rows))), item.span)
+    if item.pred in facts:
+        facts[item.pred].update(rows)
+    else:
+        facts[item.pred] = rows
 
 
 def _no_clash(items: list[n.Item]) -> None:
@@ -237,6 +292,10 @@ def _no_clash(items: list[n.Item]) -> None:
 
     derived = {item.head.pred for item in _dynamics_items() if isinstance(item, n.Rule)}
     for item in items:
+        if isinstance(item, n.Input) and (item.pred in grid.VOCABULARY or item.pred in derived):
+            what = "the grid defines" if item.pred in grid.VOCABULARY else "the dynamics derive"
+            raise WorldError(f"an #input of {item.pred}, which {what}: the map and the rules would disagree",
+                             item.span, hint="draw the map instead (docs/gridworld.md)")
         if not isinstance(item, n.Rule):
             continue
         pred = item.head.pred
@@ -274,7 +333,9 @@ def _mentioned(items: list[n.Item]) -> set[str]:
     """The predicates a program's rules and queries name: the grid facts worth generating."""
     out: set[str] = set()
     for item in items:
-        if isinstance(item, (n.Rule, n.QueryItem)):
+        if isinstance(item, Written):
+            out.add(item.pred)
+        elif isinstance(item, (n.Rule, n.QueryItem)):
             atoms = ([item.head] if isinstance(item, n.Rule) else []) + list(item.body)
             for part in atoms:
                 if isinstance(part, n.Atom):
