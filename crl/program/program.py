@@ -76,6 +76,7 @@ class Program:
         self.world = world
         self.source = source
         self.items: list[n.Item] | None = None  # what `build` made it from, so a tool can rebuild it edited
+        self.worlds = None  # with uncertain input, its possible worlds (crl/program/worlds.py); this is world 0
 
     @classmethod
     def from_text(cls, text: str, source: str = "inline") -> Program:
@@ -185,7 +186,18 @@ def value_problem(value) -> str:
 
 
 def build(items: list[n.Item], source: str = "inline") -> Program:
-    """Lower, fold and check a list of parsed items into a Program."""
+    """Lower, fold and check a list of parsed items into a Program.
+
+    With uncertain input (`one_of`, an uncertain legend character) the program is its first
+    possible world, and `program.worlds` gives every world (docs/worlds.md).
+    """
+    from crl.program.worlds import possible_worlds
+
+    worlds = possible_worlds(items)
+    if worlds is not None:
+        program = build(worlds.items(0), source)
+        program.worlds = worlds
+        return program
     grids = [item for item in items if isinstance(item, n.GridBlock)]
     legends = [item for item in items if isinstance(item, n.Legend)]
     world, grid_facts = None, {}

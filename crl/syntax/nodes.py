@@ -198,7 +198,24 @@ class Legend:
     span: Span | None = field(default=None, compare=False)
 
 
-Item = Rule | Query | Include | GridBlock | Legend
+@dataclass(frozen=True)
+class LegendChoice:
+    """`legend "?" one_of("#", ".").`: each `char` cell of the map is, in a possible world, one of `options`."""
+
+    char: str
+    options: tuple[str, ...]
+    span: Span | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class OneOf:
+    """`one_of { p(1); q(2), r(3) }`: in each possible world exactly one alternative's facts hold."""
+
+    alternatives: tuple[tuple[Rule, ...], ...]
+    span: Span | None = field(default=None, compare=False)
+
+
+Item = Rule | Query | Include | GridBlock | Legend | LegendChoice | OneOf
 
 
 @dataclass(frozen=True)

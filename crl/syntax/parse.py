@@ -164,6 +164,21 @@ class _ToNodes(Transformer):
     def legend(self, meta, _keyword, char, pred):
         return n.Legend(_unescape(char), pred.pred, self._span(meta))
 
+    def legend_choice(self, meta, _keyword, char, name, *options):
+        if name.pred != "one_of":
+            raise ParseError(f"a legend entry with options reads one_of(...), not {name.pred}(...)", name.span,
+                             hint='write e.g. legend "?" one_of("#", ".").')
+        return n.LegendChoice(_unescape(char), tuple(_unescape(o) for o in options), self._span(meta))
+
+    def one_of(self, meta, _keyword, *alternatives):
+        return n.OneOf(tuple(alternatives), self._span(meta))
+
+    def choice_atom(self, meta, name, *args):
+        return self.atom(meta, name, *args)
+
+    def alternative(self, meta, *atoms):
+        return tuple(n.Rule(atom, (), atom.span, str(atom)) for atom in atoms)
+
     def body(self, meta, *literals):
         return tuple(literals)
 

@@ -1,0 +1,141 @@
+"""Uncertain input -> the set W of possible worlds, each an ordinary list of items.
+
+Owns: reading the two forms of uncertainty (`one_of { ... }` among facts, and a legend
+character `legend "?" one_of("#", ".")` whose every cell is one of several map characters),
+counting W, refusing past `MAX_WORLDS`, and naming each world by its choices.
+Does not own: building a world's program (`crl.program.build` does, one world at a time) or
+any reasoning across worlds (crl/planning/conformant.py, crl/api.py).
+
+Invariant: world `i` is the mixed-radix number `i` over the choices in source order (`one_of`
+blocks first, then the `?` cells row by row); its items are the program's items with each
+`one_of` replaced by the facts of its chosen alternative and each uncertain cell drawn as its
+chosen character, so a world is exactly a program without uncertainty.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from crl.errors import WorldError
+from crl.syntax import nodes as n
+
+MAX_WORLDS = 4096
+"""The most possible worlds crl reasons about: every world is evaluated (and proved) on its own."""
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One uncertain input: its options (each a list of items to add, or a map character) and their names."""
+
+    names: tuple[str, ...]
+    span: object
+    facts: tuple[tuple[n.Rule, ...], ...] = ()   # one_of: the facts of each alternative
+    cell: tuple[int, int] | None = None          # an uncertain map cell (x, y)
+    chars: tuple[str, ...] = ()                  # ... and the characters it may be
+
+
+class Worlds:
+    """The possible worlds of a program with uncertain input.
+
+    >>> from crl.syntax.parse import parse_text
+    >>> w = possible_worlds(list(parse_text("one_of { k(1); k(2) } one_of { d(a); d(b), e }").items))
+    >>> len(w), w.choices(3)
+    (4, ['k(2)', 'd(b), e'])
+    """
+
+    def __init__(self, items: list[n.Item], choices: list[Choice]):
+        self.base = items
+        self.options = choices
+
+    def __len__(self) -> int:
+        count = 1
+        for choice in self.options:
+            count *= len(choice.names)
+        return count
+
+    def picks(self, index: int) -> list[int]:
+        """The option chosen by each uncertain input in world `index`."""
+        out = []
+        for choice in self.options:
+            index, pick = divmod(index, len(choice.names))
+            out.append(pick)
+        return out
+
+    def choices(self, index: int) -> list[str]:
+        """World `index` named by its choices, one string per uncertain input."""
+        return [choice.names[pick] for choice, pick in zip(self.options, self.picks(index))]
+
+    def items(self, index: int) -> list[n.Item]:
+        """The items of world `index`: a program without uncertainty."""
+        picks = self.picks(index)
+        cells = {c.cell: c.chars[p] for c, p in zip(self.options, picks) if c.cell is not None}
+        blocks = iter([c.facts[p] for c, p in zip(self.options, picks) if c.cell is None])
+        out: list[n.Item] = []
+        for item in self.base:
+            if isinstance(item, n.OneOf):
+                out.extend(next(blocks))
+            elif isinstance(item, n.LegendChoice):
+                continue
+            elif isinstance(item, n.GridBlock) and cells:
+                out.append(replace(item, text=_redraw(item.text, cells)))
+            else:
+                out.append(item)
+        return out
+
+
+def possible_worlds(items: list[n.Item]) -> Worlds | None:
+    """The possible worlds of `items`, or None when nothing in them is uncertain.
+
+    Refuses (`too_many_worlds`) a program with more than `MAX_WORLDS` worlds.
+    """
+    blocks = [item for item in items if isinstance(item, n.OneOf)]
+    legends = [item for item in items if isinstance(item, n.LegendChoice)]
+    if not blocks and not legends:
+        return None
+    choices = [Choice(tuple(", ".join(fact.text for fact in alt) for alt in block.alternatives), block.span,
+                      facts=block.alternatives) for block in blocks]
+    grids = [item for item in items if isinstance(item, n.GridBlock)]
+    for entry in legends:
+        if len(entry.char) != 1 or any(len(option) != 1 for option in entry.options):
+            raise WorldError("an uncertain legend entry maps one character to one of several characters", entry.span,
+                             hint='write e.g. legend "?" one_of("#", ".").')
+        if entry.char in entry.options:
+            raise WorldError(f"{entry.char!r} cannot be one of its own options", entry.span)
+        if not grids:
+            raise WorldError("a legend entry needs a grid block in the same program", entry.span)
+        cells = _cells(grids[0].text, entry.char)
+        if not cells:
+            raise WorldError(f"the map has no {entry.char!r} cell", entry.span,
+                             hint=f"draw {entry.char!r} where the map is uncertain, or drop the entry")
+        for cell in cells:
+            choices.append(Choice(tuple(f"cell ({cell[0]}, {cell[1]}) is {option!r}" for option in entry.options),
+                                  entry.span, cell=cell, chars=entry.options))
+    worlds = Worlds(items, choices)
+    if len(worlds) > MAX_WORLDS:
+        raise WorldError(f"the program has {len(worlds)} possible worlds; crl reasons about at most {MAX_WORLDS}",
+                         choices[0].span, code="too_many_worlds",
+                         hint="make fewer inputs uncertain, or give them fewer alternatives (docs/worlds.md)")
+    return worlds
+
+
+def _rows(text: str) -> tuple[list[str], int]:
+    # The map's rows as crl.grid.decode reads them: the first row is the first non-blank line.
+    lines = text.split("\n")
+    first = 0
+    while first < len(lines) and not lines[first].rstrip():
+        first += 1
+    return lines, first
+
+
+def _cells(text: str, char: str) -> list[tuple[int, int]]:
+    lines, first = _rows(text)
+    return [(x, y - first) for y, line in enumerate(lines) if y >= first
+            for x, c in enumerate(line) if c == char]
+
+
+def _redraw(text: str, cells: dict[tuple[int, int], str]) -> str:
+    lines, first = _rows(text)
+    for (x, y), char in cells.items():
+        row = lines[y + first]
+        lines[y + first] = row[:x] + char + row[x + 1:]
+    return "\n".join(lines)
