@@ -601,6 +601,8 @@ def check_file(path: str | Path, program: Program | None = None) -> list:
         for i, proof in enumerate(proofs):
             if not isinstance(proof, dict):
                 raise ProofFormatError(f"{path}: proofs[{i}]: expected a JSON object, a crl-proof")
+    if program is not None and program.worlds is not None and data.get("kind") in ("worlds", "conformant"):
+        return check_worlds(data, program)
     try:
         return [(check_certificate if _checker.certificate.is_certificate(proof) else check)(proof, program)
                 for proof in proofs]
@@ -743,6 +745,7 @@ __all__ = [
     "ProofFormatError",
     "Proved",
     "STAGES",
+    "WorldsProved",
     "answer",
     "certify_not_derivable",
     "certify_plan",
@@ -750,9 +753,12 @@ __all__ = [
     "check",
     "check_certificate",
     "check_file",
+    "check_worlds",
     "compare",
     "comparison_json",
     "comparison_table",
+    "conformant_json",
+    "conformant_text",
     "elapsed",
     "evaluate",
     "explain",
@@ -765,14 +771,165 @@ __all__ = [
     "parse_query",
     "plan",
     "plan_agents",
+    "plan_conformant",
     "plan_json",
     "plan_svg",
     "plan_text",
     "plan_via",
     "progress_bar",
     "prove",
+    "prove_worlds",
     "read_proof",
     "show",
     "write",
     "writing",
 ]
+
+
+# Possible worlds (docs/worlds.md): a program with uncertain input proves a goal, and plans, in each world.
+
+@dataclasses.dataclass
+class WorldsProved:
+    """What `crl prove` found on a program with possible worlds: per world, a proof or none."""
+
+    goal: str
+    choices: list                   # each world's choices, as strings
+    proofs: dict                    # world index -> its proof, for the worlds where the goal holds
+    chain: object = None
+
+    @property
+    def verdict(self) -> str:
+        """`every`, `some` or `none`: in how many worlds the goal holds."""
+        return "every" if len(self.proofs) == len(self.choices) else "some" if self.proofs else "none"
+
+    @property
+    def failing(self) -> list[int]:
+        return [i for i in range(len(self.choices)) if i not in self.proofs]
+
+    def to_json(self) -> dict:
+        """A `crl-proof-bundle` of the proofs, with `worlds` saying which world each one is of."""
+        order = sorted(self.proofs)
+        worlds = [{"world": i + 1, "choices": self.choices[i], "holds": i in self.proofs}
+                  | ({"proof": order.index(i)} if i in self.proofs else {}) for i in range(len(self.choices))]
+        return {"format": BUNDLE_FORMAT, "version": 1, "kind": "worlds", "goal": self.goal, "verdict": self.verdict,
+                "worlds": worlds, "proofs": [self.proofs[i].to_json() for i in order]}
+
+    def render(self, format: str) -> str:
+        import json
+
+        if format == "json":
+            return json.dumps(self.to_json(), indent=1, ensure_ascii=False) + "\n"
+        if format == "text":
+            parts = [self.summary()]
+            for i in sorted(self.proofs):
+                parts.append(f"world {i + 1} ({_named(self.choices[i])}):\n{self.proofs[i].to_text()}")
+            return "\n\n".join(parts) + "\n"
+        raise UsageError(f"no format {format!r} for possible worlds; the formats are text, json")
+
+    def summary(self) -> str:
+        head = (f"{self.goal} holds in every world ({len(self.choices)})" if self.verdict == "every"
+                else f"{self.goal} holds in {len(self.proofs)} of {len(self.choices)} worlds")
+        fails = "; ".join(f"world {i + 1} ({_named(self.choices[i])})" for i in self.failing[:8])
+        more = f"; and {len(self.failing) - 8} more" if len(self.failing) > 8 else ""
+        return head + (f"; it fails in {fails}{more}" if fails else "")
+
+
+def _named(choices: list) -> str:
+    return ", ".join(choices) or "no choice"
+
+
+def prove_worlds(program: Program, goal: str) -> WorldsProved:
+    """Prove one goal atom in every possible world of `program`: whether it holds in every world,
+    some or none, with a proof per world where it holds. Raises `not_derivable`, naming the worlds,
+    when it holds in none."""
+    from crl.proof import goal_atom
+    from crl.proof import prove as _prove
+
+    if program.worlds is None:
+        raise UsageError(f"{program.source} has no uncertain input", hint="crl prove GOAL FILE proves it in the one world")
+    if ";" in goal:
+        raise UsageError("a program with possible worlds proves one goal at a time", hint="name one goal")
+    atom = goal_atom(goal)
+    worlds = program.worlds
+    proofs, choices = {}, []
+    for i in range(len(worlds)):
+        world_program = worlds.program(i)
+        check_atom(world_program, atom, "goal")
+        choices.append(worlds.choices(i))
+        try:
+            proofs[i] = _prove(evaluate(world_program, goals=[atom.pred]), goal)[0]
+        except CrlError as exc:
+            if exc.code != "not_derivable":
+                raise
+    result = WorldsProved(goal.strip(), choices, proofs)
+    if result.verdict == "none":
+        raise UsageError(f"{atom} holds in none of the {len(choices)} possible worlds", code="not_derivable",
+                         hint=f"it fails in world 1 ({_named(choices[0])}) and every other")
+    return result
+
+
+def plan_conformant(program: Program):
+    """The shortest move sequence that is valid and ends on a goal in every possible world of a world
+    program with uncertain input, with a proof per world (docs/worlds.md); `.solvable`, `.moves`, `.proofs`."""
+    from crl.planning.conformant import plan_conformant as _plan
+
+    if not isinstance(program, Program):
+        raise UsageError(f"plan_conformant() needs a world Program (from crl.load or crl.parse), got "
+                         f"{type(program).__name__}", hint="load the world first: crl.plan_conformant(crl.load(path))")
+    return _plan(program)
+
+
+def conformant_json(result) -> dict:
+    """A conformant plan as a `crl-proof-bundle`: the moves, and per world its choices and proof."""
+    worlds = [{"world": i + 1, "choices": c, "proof": i} for i, c in enumerate(result.choices)]
+    return {"format": BUNDLE_FORMAT, "version": 1, "kind": "conformant", "moves": result.moves,
+            "worlds": worlds, "proofs": [p.to_json() for p in result.proofs]}
+
+
+def conformant_text(result) -> str:
+    """What `crl plan` prints for a world with possible worlds."""
+    if not result.solvable:
+        return result.explanation + "\n"
+    lines = [f"conformant plan: {_count(result.length, 'move')} valid in every one of {len(result.choices)} "
+             f"possible worlds ({result.beliefs} belief states, {result.seconds:.2f} s)",
+             " ".join(result.moves) or "(no move)"]
+    for i, (choices, replay) in enumerate(zip(result.choices, result.replays)):
+        lines.append(f"world {i + 1} ({_named(choices)}): goal at {replay.final_pos} after "
+                     f"{_count(replay.moves_used, 'move')}, {_count(len(replay.invalid), 'invalid action')}")
+    return "\n".join(lines) + "\n"
+
+
+def check_worlds(data: dict, program: Program) -> list:
+    """Check a possible-worlds bundle against the program it claims: each proof against its own world's
+    program (a conformant plan's: the world's program following the bundle's moves), and, for a
+    conformant plan, that every world of the program has its proof."""
+    from crl.planning.conformant import follow_program
+
+    if program.worlds is None:
+        raise UsageError(f"{program.source} has no uncertain input, and the bundle is of possible worlds")
+    entries = data.get("worlds")
+    proofs = data.get("proofs")
+    if not isinstance(entries, list) or not isinstance(proofs, list):
+        raise ProofFormatError('a bundle of possible worlds needs lists "worlds" and "proofs"')
+    results = []
+    seen = set()
+    for entry in entries:
+        if not isinstance(entry, dict) or "proof" not in entry:
+            continue
+        world, k = entry.get("world"), entry.get("proof")
+        if type(world) is not int or not 1 <= world <= len(program.worlds) or type(k) is not int \
+                or not 0 <= k < len(proofs):
+            raise ProofFormatError(f"a world entry names world {world!r} and proof {k!r}, which do not exist")
+        seen.add(world - 1)
+        world_program = program.worlds.program(world - 1)
+        if data.get("kind") == "conformant":
+            moves = data.get("moves")
+            if not isinstance(moves, list) or not all(isinstance(m, str) for m in moves):
+                raise ProofFormatError('a conformant bundle needs a list of moves "moves"')
+            world_program = follow_program(world_program, moves)
+        results.append(check(proofs[k], world_program))
+    missing = [i for i in range(len(program.worlds)) if i not in seen]
+    if data.get("kind") == "conformant" and missing:
+        results.append(dataclasses.replace(results[0], valid=False, message=f"invalid: world {missing[0] + 1} "
+                                           f"({_named(program.worlds.choices(missing[0]))}) has no proof"))
+    return results

@@ -39,6 +39,7 @@ from crl.errors import Source, UsageError, WorldError
 from crl.grid import Simulator, World
 from crl.program import Program, build
 from crl.proof import Proof, extract
+from crl.syntax import nodes as n
 from crl.syntax.parse import parse_text
 
 DIRECTIONS = {"up": (0, -1), "down": (0, 1), "left": (-1, 0), "right": (1, 0)}
@@ -82,23 +83,35 @@ def step_rules() -> str:
     return "\n".join(lines) + "\n"
 
 
-def belief_rules(k: int) -> str:
-    """The belief states of k worlds, from integers and fixed names only.
+def belief_rules(k: int) -> list[n.Rule]:
+    """The belief states of k worlds, built as nodes from integers and fixed names only (parsing
+    their text would cost more than the search on small maps).
 
-    >>> print(belief_rules(1).splitlines()[1])
+    >>> print(belief_rules(1)[1])
     b(U1, V1, N1) :- b(X1, Y1, M1), wstep(1, up, X1, Y1, M1, U1, V1, N1).
     """
-    def state(a: str, b: str, c: str) -> str:
-        return ", ".join(f"{a}{i}, {b}{i}, {c}{i}" for i in range(1, k + 1))
+    def var(name: str, i: int) -> n.Var:
+        return n.Var(f"{name}{i}")
 
-    lines = ["b(" + state("X", "Y", "M") + ") :- " + ", ".join(f"wstart({i}, X{i}, Y{i}), M{i} = 0"
-                                                                 for i in range(1, k + 1)) + "."]
+    def state(a: str, b: str, c: str) -> tuple:
+        return tuple(v for i in range(1, k + 1) for v in (var(a, i), var(b, i), var(c, i)))
+
+    def atom(pred: str, *args) -> n.Atom:
+        return n.Atom(pred, tuple(a if isinstance(a, n.Var) else n.Const(a) for a in args))
+
+    def rule(head: n.Atom, *body) -> n.Rule:
+        made = n.Rule(head, tuple(body))
+        return n.Rule(head, tuple(body), text=str(made))
+
+    worlds = range(1, k + 1)
+    here, there = atom("b", *state("X", "Y", "M")), atom("b", *state("U", "V", "N"))
+    rules = [rule(here, *(lit for i in worlds for lit in
+                          (atom("wstart", i, var("X", i), var("Y", i)), n.Comparison("=", var("M", i), n.Const(0)))))]
     for move in DIRECTIONS:
-        steps = ", ".join(f"wstep({i}, {move}, X{i}, Y{i}, M{i}, U{i}, V{i}, N{i})" for i in range(1, k + 1))
-        lines.append(f"b({state('U', 'V', 'N')}) :- b({state('X', 'Y', 'M')}), {steps}.")
-    goals = ", ".join(f"wgoal({i}, X{i}, Y{i})" for i in range(1, k + 1))
-    lines.append(f"conformant({state('X', 'Y', 'M')}) :- b({state('X', 'Y', 'M')}), {goals}.")
-    return "\n".join(lines) + "\n"
+        rules.append(rule(there, here, *(atom("wstep", i, move, *(var(v, i) for v in "XYMUVN")) for i in worlds)))
+    rules.append(rule(atom("conformant", *state("X", "Y", "M")), here,
+                      *(atom("wgoal", i, var("X", i), var("Y", i)) for i in worlds)))
+    return rules
 
 
 def follow_rules() -> str:
@@ -118,8 +131,8 @@ def _items(name: str, text: str):
     return parse_text(text, Source(name, text)).items
 
 
-def _generated(name: str, text: str, facts: dict[str, set]) -> Program:
-    program = build(list(_items(name, text)))
+def _generated(items, facts: dict[str, set]) -> Program:
+    program = build(list(items))
     for pred, rows in facts.items():
         program.add_facts(pred, rows)
     return program
@@ -131,7 +144,7 @@ def world_programs(program: Program) -> list[Program]:
         raise UsageError(f"{program.source} has no uncertain input",
                          hint="a conformant plan needs one_of { ... } or an uncertain legend entry (docs/worlds.md)")
     worlds = program.worlds
-    return [build(worlds.items(i), program.source) for i in range(len(worlds))]
+    return [worlds.program(i) for i in range(len(worlds))]
 
 
 def plan_conformant(program: Program) -> ConformantPlan:
@@ -163,7 +176,8 @@ def plan_conformant(program: Program) -> ConformantPlan:
                               seconds=time.perf_counter() - started)
     best = min((extract(model, "conformant", args) for args in found), key=lambda p: (p.height, p.goal.args))
     moves = read_moves(best)
-    proofs = [prove_following(world_program, moves) for world_program in programs]
+    follow = follow_program(programs[0], moves)
+    proofs = [prove_following(program.worlds.program(i, base=follow)) for i in range(len(programs))]
     replays = [Simulator(_with_hooks(world_program)).replay(moves) for world_program in programs]
     for i, replay in enumerate(replays):
         if replay.invalid or not replay.reached_goal:
@@ -184,7 +198,7 @@ def _steps(programs: list[Program]) -> set:
         facts["weffect"].update((w, *row) for row in model.facts("effect"))
         if model.relation("no_move"):
             facts["wno_move"].update((w, *row) for row in model.facts("no_move"))
-    model = evaluate(_generated("<moves of every world>", step_rules(), facts), proofs=False, goals=["wstep"])
+    model = evaluate(_generated(_items("<moves of every world>", step_rules()), facts), proofs=False, goals=["wstep"])
     return {"wstep": set(model.facts("wstep")), "wstart": facts["wstart"], "wgoal": facts["wgoal"]}
 
 
@@ -192,7 +206,7 @@ def _search(steps: dict, worlds: list[int]):
     """Stage 2: the belief states of `worlds` (0-based), to the first conformant one."""
     number = {w + 1: i + 1 for i, w in enumerate(worlds)}
     facts = {pred: {(number[row[0]], *row[1:]) for row in rows if row[0] in number} for pred, rows in steps.items()}
-    program = _generated(f"<belief states of {len(worlds)} worlds>", belief_rules(len(worlds)), facts)
+    program = _generated(belief_rules(len(worlds)), facts)
     return evaluate(program, goals=["conformant"], stop_when="conformant")
 
 
@@ -226,7 +240,9 @@ def read_moves(proof: Proof) -> list[str]:
 
 
 def follow_program(world_program: Program, moves: list[str]) -> Program:
-    """A world's own program plus the rules that follow `moves`: what each world's proof is a proof in."""
+    """A world's own program plus the rules that follow `moves`: what each world's proof is a proof in.
+
+    The other worlds' follow programs are this one with their facts (`Worlds.program(i, base=...)`)."""
     program = build(list(world_program.items) + list(_items("<follow the moves>", follow_rules())),
                     world_program.source)
     program.add_facts("follow_move", [(i, move) for i, move in enumerate(moves)])
@@ -234,9 +250,8 @@ def follow_program(world_program: Program, moves: list[str]) -> Program:
     return program
 
 
-def prove_following(world_program: Program, moves: list[str]) -> Proof:
-    """The proof that, in this world, `moves` are all valid and end on a goal."""
-    program = follow_program(world_program, moves)
+def prove_following(program: Program) -> Proof:
+    """The proof, in a world's follow program, that its moves are all valid and end on a goal."""
     model = evaluate(program, goals=["follow_goal"])
     found = sorted(model.facts("follow_goal"))
     if not found:

@@ -197,6 +197,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
     if worlds is not None:
         program = build(worlds.items(0), source)
         program.worlds = worlds
+        worlds.first = program
         return program
     grids = [item for item in items if isinstance(item, n.GridBlock)]
     legends = [item for item in items if isinstance(item, n.Legend)]

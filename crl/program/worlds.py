@@ -46,6 +46,7 @@ class Worlds:
     def __init__(self, items: list[n.Item], choices: list[Choice]):
         self.base = items
         self.options = choices
+        self.first = None  # world 0's Program, set by `build`: every other world shares its rules
 
     def __len__(self) -> int:
         count = 1
@@ -80,6 +81,51 @@ class Worlds:
                 out.append(replace(item, text=_redraw(item.text, cells)))
             else:
                 out.append(item)
+        return out
+
+
+    def facts(self, index: int) -> tuple[dict[str, set], object]:
+        """The input facts of the uncertain predicates in world `index` (one_of facts, and the grid's
+        facts when cells are uncertain), and the world's map (a `crl.grid.World`, or None)."""
+        from crl.program.clauses import fold_fact
+        from crl.program.program import _decode_grid, _dynamics_items, _mentioned
+
+        items = self.items(index)
+        preds = {fact.head.pred for c in self.options for alt in c.facts for fact in alt}
+        out: dict[str, set] = {pred: set() for pred in preds}
+        for item in items:
+            if isinstance(item, n.Rule) and not item.body and item.head.pred in preds:
+                out[item.head.pred].add(fold_fact(item))
+        grids = [item for item in items if isinstance(item, n.GridBlock)]
+        world = None
+        if grids:
+            legends = [item for item in items if isinstance(item, n.Legend)]
+            world, rows = _decode_grid(grids[0], legends, _mentioned(_dynamics_items() + items))
+            if any(c.cell is not None for c in self.options):
+                for pred, found in rows.items():
+                    out.setdefault(pred, set()).update(found)
+        return out, world
+
+    def program(self, index: int, base=None):
+        """World `index` as a Program: `base` (world 0's program, or a program built from world 0's
+        items plus more rules) with world `index`'s facts, sharing its rules, strata and compiled joins."""
+        base = base if base is not None else self.first
+        if index == 0:
+            return base
+        mine, world = self.facts(index)
+        theirs, _ = self.facts(0)
+        for pred in theirs:  # a grid predicate with no row in this world (no key drawn) is empty in it
+            mine.setdefault(pred, set())
+        for pred, rows in mine.items():
+            arity = base.arities.get(pred, (None,))[0]
+            if arity is None or any(len(row) != arity for row in rows):
+                from crl.program.program import build
+
+                return build(self.items(index), base.source)  # a predicate only this world has: build it whole
+        out = base.with_facts({pred: (rows - theirs.get(pred, set()), theirs.get(pred, set()) - rows)
+                               for pred, rows in mine.items()})
+        out.world = world if world is not None else base.world
+        out.worlds = None
         return out
 
 
