@@ -34,7 +34,7 @@ def uncertain_world(seed: int) -> str:
         rules = ("one_of { " + "; ".join(f"rock({x}, {y})" for x, y in rocks) + " }\n"
                  "blocked(X, Y) :- rock(X, Y).\n")
     marks = set()
-    target = rng.choice([2, 4, 8, 16, 32, 64])
+    target = rng.choice([2, 2, 4, 4, 8, 8, 16, 32, 64])
     while free and count * 2 <= min(target, MAX_WORLDS):
         mark = rng.choice("??!") if count * 3 <= MAX_WORLDS else "?"
         x, y = free.pop()

@@ -38,6 +38,7 @@ from crl.engine import evaluate
 from crl.errors import Source, UsageError, WorldError
 from crl.grid import Simulator, World
 from crl.program import Program, build
+from crl.program.program import _dynamics_items
 from crl.proof import Proof, extract
 from crl.syntax import nodes as n
 from crl.syntax.parse import parse_text
@@ -243,8 +244,11 @@ def follow_program(world_program: Program, moves: list[str]) -> Program:
     """A world's own program plus the rules that follow `moves`: what each world's proof is a proof in.
 
     The other worlds' follow programs are this one with their facts (`Worlds.program(i, base=...)`)."""
-    program = build(list(world_program.items) + list(_items("<follow the moves>", follow_rules())),
-                    world_program.source)
+    own = list(world_program.items)
+    shipped = _dynamics_items()
+    if own[:len(shipped)] == shipped:  # build adds the dynamics again
+        own = own[len(shipped):]
+    program = build(own + list(_items("<follow the moves>", follow_rules())), world_program.source)
     program.add_facts("follow_move", [(i, move) for i, move in enumerate(moves)])
     program.add_facts("follow_length", [(len(moves),)])
     return program

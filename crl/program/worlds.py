@@ -126,6 +126,9 @@ class Worlds:
                                for pred, rows in mine.items()})
         out.world = world if world is not None else base.world
         out.worlds = None
+        if base.items is not None:  # what build prepended (the dynamics), this world's items, what base added
+            added = len(self.first.items) - len(self.items(0))
+            out.items = base.items[:added] + self.items(index) + base.items[len(self.first.items):]
         return out
 
 

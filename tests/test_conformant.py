@@ -1,0 +1,172 @@
+"""Possible worlds: uncertain input, proofs in every world, conformant plans (docs/worlds.md).
+
+The conformant planner is checked against tests/belief_reference.py, an independent breadth-first
+search over belief states that reads each world's text itself; plans are replayed in the simulator on
+maps the reference draws, and each world's proof is checked by the independent checker and against
+the program of that world, built from the reference's own map.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import pytest
+from belief_reference import conformant_length, worlds
+from worldgen import uncertain_world
+
+import crl
+from crl import api
+from crl.errors import Source, Span
+from crl.grid import Simulator, decode
+from crl.planning.conformant import follow_program
+from crl.program.worlds import MAX_WORLDS
+
+SEEDS = range(150)
+
+
+def _world_text(rows: list[str], blocked: set, text: str) -> str:
+    """The reference's world as a program without uncertainty: its map, its rock, the world's rule."""
+    rocks = "".join(f"rock({x}, {y}).\n" for x, y in sorted(blocked))
+    rule = "blocked(X, Y) :- rock(X, Y).\n" if "rock(" in text else ""
+    return "grid {\n" + "\n".join(rows) + "\n}\n" + rocks + rule
+
+
+@pytest.fixture(scope="module")
+def planned():
+    out = {}
+    for seed in SEEDS:
+        text = uncertain_world(seed)
+        out[seed] = (text, crl.parse(text), api.plan_conformant(crl.parse(text)))
+    return out
+
+
+def test_generated_worlds_cover_the_range(planned):
+    counts = [len(program.worlds) for _, program, _ in planned.values()]
+    solvable = [result.solvable for _, _, result in planned.values()]
+    assert min(counts) == 2 and max(counts) == 64
+    assert 30 <= sum(solvable) <= len(solvable) - 30
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_length_is_the_belief_search_optimum(planned, seed):
+    text, program, result = planned[seed]
+    maps = worlds(text)
+    assert len(maps) == len(program.worlds)
+    assert (result.length if result.solvable else None) == conformant_length(maps)
+    if not result.solvable:
+        # The conflicting worlds have no common plan, and leaving out any one of them gives one.
+        conflict = [maps[i] for i in result.conflict]
+        assert conformant_length(conflict) is None
+        for j in range(len(conflict)):
+            assert conformant_length(conflict[:j] + conflict[j + 1:]) is not None
+        assert "no conformant plan" in result.explanation
+        assert f"world {result.conflict[0] + 1} (" in result.explanation
+        return
+    assert len(result.proofs) == len(maps)
+    for (rows, blocked), proof in zip(maps, result.proofs):
+        world = decode("\n".join(rows), Span(Source("w.crl", ""), 2, 1, 2, 2))
+        replay = Simulator(dataclasses.replace(world, blocked=frozenset(blocked))).replay(result.moves)
+        assert replay.reached_goal and replay.invalid == []
+        checked = crl.check(proof.to_json())
+        assert checked.valid, checked.message
+
+
+@pytest.mark.parametrize("seed", [s for s in SEEDS if s % 10 == 0])
+def test_each_proof_is_of_its_own_world(planned, seed):
+    text, program, result = planned[seed]
+    if not result.solvable:
+        return
+    for i, (rows, blocked) in enumerate(worlds(text)):
+        mine = follow_program(crl.parse(_world_text(rows, blocked, text)), result.moves)
+        assert crl.check(result.proofs[i].to_json(), program=mine).valid
+    bundle = api.conformant_json(result)
+    assert all(r.valid for r in api.check_worlds(bundle, program))
+
+
+def _swap_that_matters(planned):
+    """A solvable instance and a world j whose proof world 0's proof cannot stand for: world 0's
+    proof uses a fact that world j lacks (swaps between worlds that agree on every fact the proof
+    uses are sound, and are accepted)."""
+    for text, program, result in planned.values():
+        if not result.solvable:
+            continue
+        for j in range(1, len(result.proofs)):
+            follow = follow_program(program.worlds.program(j), result.moves)
+            if not crl.check(result.proofs[0].to_json(), program=follow).valid:
+                return program, result, j
+    raise AssertionError("no generated world whose proofs differ in what they use")
+
+
+def _rejected(bundle, program) -> bool:
+    return not all(r.valid for r in api.check_worlds(bundle, program))
+
+
+def test_tampering_with_one_worlds_proof_is_rejected(planned):
+    program, result, j = _swap_that_matters(planned)
+    bundle = api.conformant_json(result)
+    assert not _rejected(bundle, program)
+    fresh = lambda: json.loads(json.dumps(bundle))  # noqa: E731
+    moved = fresh()
+    moved["moves"] = moved["moves"][:-1]
+    assert _rejected(moved, program)
+    swapped = fresh()
+    swapped["worlds"][j]["proof"] = 0
+    assert _rejected(swapped, program)
+    dropped = fresh()
+    del dropped["worlds"][-1]
+    assert _rejected(dropped, program)
+    step = fresh()
+    step["proofs"][j]["nodes"][-1]["subst"]["I"] += 1
+    assert _rejected(step, program) and not crl.check(step["proofs"][j]).valid
+    axiom = fresh()
+    first = axiom["proofs"][j]["nodes"][0]
+    first["fact"]["args"][-1] += 1
+    assert _rejected(axiom, program)
+
+
+def test_one_of_among_facts_names_the_worlds_where_a_goal_fails():
+    program = crl.parse("one_of { edge(a, b); edge(a, c) }\none_of { edge(b, d); edge(c, d), edge(x, y) }\n"
+                        "path(X, Y) :- edge(X, Y).\npath(X, Z) :- path(X, Y), edge(Y, Z).\n")
+    assert len(program.worlds) == 4
+    assert program.worlds.choices(3) == ["edge(a, c)", "edge(c, d), edge(x, y)"]
+    some = api.prove_worlds(program, "path(a, d)")
+    assert some.verdict == "some" and sorted(some.proofs) == [0, 3]
+    assert "world 2 (edge(a, c), edge(b, d))" in some.summary()
+    assert all(r.valid for r in api.check_worlds(some.to_json(), program))
+    assert api.prove_worlds(program, "path(a, X)").verdict == "every"
+    with pytest.raises(crl.CrlError, match="none of the 4") as exc:
+        api.prove_worlds(program, "path(d, X)")
+    assert exc.value.code == "not_derivable"
+    # World 1's proof does not check as world 2's.
+    bundle = some.to_json()
+    bundle["worlds"][3]["proof"] = 0
+    assert not all(r.valid for r in api.check_worlds(bundle, program))
+
+
+def test_too_many_worlds_is_refused_where_the_uncertainty_is():
+    cells = 13  # 2 ** 13 > MAX_WORLDS
+    assert 2 ** cells > MAX_WORLDS >= 2 ** (cells - 1)
+    text = "grid {\n#" + "?" * cells + "#\n#S" + "." * (cells - 2) + "G#\n}\nlegend \"?\" one_of(\"#\", \".\").\n"
+    with pytest.raises(crl.CrlError) as exc:
+        crl.parse(text)
+    assert exc.value.code == "too_many_worlds"
+    assert f"{2 ** cells} possible worlds" in exc.value.message and exc.value.span.line == 5
+
+
+@pytest.mark.parametrize("text, message", [
+    ("one_of { p(X); q(1) }", "variable X"),
+    ('grid {\n#S?G#\n}\nlegend "?" one_of("#", "..").', "one of several characters"),
+    ('grid {\n#S.G#\n}\nlegend "?" one_of("#", ".").', r"no '\?' cell"),
+    ('grid {\n#S?G#\n}\nlegend "?" some_of("#", ".").', "one_of"),
+    ('legend "?" one_of("#", ".").', "needs a grid block"),
+])
+def test_bad_uncertain_input_is_a_clear_error(text, message):
+    with pytest.raises(crl.CrlError, match=message):
+        crl.parse(text)
+
+
+def test_a_certain_program_is_unchanged():
+    program = crl.parse("grid {\n#S.G#\n}\n")
+    assert program.worlds is None
+    assert crl.plan(program).length == 2
