@@ -171,7 +171,15 @@ def plan(program: Program):
                          hint=next((h for t, h in hint.items() if isinstance(program, t)),
                                    "load the world first: crl.plan(crl.load(path))"))
 
+    _one_world(program, "crl.plan_conformant(program) plans for every world at once")
     return _plan(program)
+
+
+def _one_world(program: Program, hint: str) -> None:
+    """Refuse to answer for one world of a program with several possible worlds (docs/worlds.md)."""
+    if program.worlds is not None:
+        raise UsageError(f"{program.source} has {len(program.worlds)} possible worlds (uncertain input); this "
+                         "answers in one world", code="uncertain_program", hint=hint)
 
 
 # The commands of the `crl` tool, as functions: each takes what its command line names and gives back text or
@@ -277,6 +285,7 @@ def answer(program: Program, queries=None, *, every: bool = False, proofs: bool 
     With `every`, or when there are no queries, every derived relation (with `every`: every
     relation) is listed too; otherwise only what the queries depend on is evaluated.
     """
+    _one_world(program, "crl prove GOAL FILE answers a goal in each world")
     asked = [parse_query(q, "--query") for q in queries] if queries else list(program.queries)
     for atom in (atom for q in asked for atom in q.atoms()):
         check_atom(program, atom)  # before evaluating: a typo is an error at its position, not "no answer"
@@ -373,6 +382,7 @@ class Proved:
     proofs: list                    # the proofs, smallest first; one for a chain
     chain: object = None            # the `ChainProof` of several goals, else None
     every: bool = False
+    verdict = "every"               # a program with possible worlds: `WorldsProved.verdict`
 
     def to_json(self) -> dict:
         """A `crl-proof` document, or with `every` a `crl-proof-bundle` of one per answer
@@ -411,6 +421,11 @@ def prove(program: Program, goals: str, *, every: bool = False) -> Proved:
     from crl.proof import goal_atom, prove_chain
     from crl.proof import prove as _prove
 
+    if program.worlds is not None:
+        if every:
+            raise UsageError("--all proves every answer in one world; a program with possible worlds proves "
+                             "one answer per world", hint="drop --all")
+        return prove_worlds(program, goals)
     texts = [g for g in goals.split(";") if g.strip()]
     if not texts:
         raise UsageError("no goal given", hint="name an atom, e.g. 'path(a, d)'")
@@ -822,7 +837,7 @@ class WorldsProved:
         if format == "text":
             parts = [self.summary()]
             for i in sorted(self.proofs):
-                parts.append(f"world {i + 1} ({_named(self.choices[i])}):\n{self.proofs[i].to_text()}")
+                parts.append(f"world {i + 1} ({_named(self.choices[i])}):\n{self.proofs[i].to_text().rstrip()}")
             return "\n\n".join(parts) + "\n"
         raise UsageError(f"no format {format!r} for possible worlds; the formats are text, json")
 
