@@ -86,7 +86,7 @@ def cmd_prove(args) -> int:
     if output:
         separator = "; " if proved.chain is None else "\n"  # a chain's summary is one line per goal
         api.write(None, f"{proved.summary()}{separator}wrote {output}\n")
-    return 0
+    return 0 if proved.verdict == "every" else 1
 
 
 def cmd_check(args) -> int:
@@ -102,6 +102,8 @@ def cmd_plan(args) -> int:
     output, svg, certify = _output(args.output), _output(args.svg), _output(args.certify)
     _distinct(output, svg, certify)
     program = _load(args.files)
+    if program.worlds is not None:
+        return _plan_worlds(args, program, output, svg or certify)
     if api.has_agents(program) and (args.via is not None or svg or certify):
         raise UsageError("--via, --svg and --certify are for a world with one agent",
                          hint="a world with agents takes --format, --map and -o")
@@ -127,6 +129,22 @@ def cmd_plan(args) -> int:
         api.write(None, json.dumps(api.plan_json(shown), ensure_ascii=False) + "\n")
     else:
         api.write(None, api.plan_text(shown, show_map=args.map))
+    return 0 if result.solvable else 1
+
+
+def _plan_worlds(args, program, output, unsupported) -> int:
+    if args.via is not None or unsupported:
+        raise UsageError("--via, --svg and --certify are for a world without uncertainty",
+                         hint="a world with possible worlds takes --format and -o (docs/worlds.md)")
+    with api.elapsed(sys.stderr, "planning"):
+        result = api.plan_conformant(program)
+    if output and result.solvable:
+        api.write(output, json.dumps(api.conformant_json(result), indent=1, ensure_ascii=False) + "\n")
+    if args.format == "json":
+        data = api.conformant_json(result) if result.solvable else {"solvable": False}
+        api.write(None, json.dumps(data | {"explanation": result.explanation}, ensure_ascii=False) + "\n")
+    else:
+        api.write(None, api.conformant_text(result))
     return 0 if result.solvable else 1
 
 

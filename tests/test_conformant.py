@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import pytest
 from belief_reference import conformant_length, worlds
@@ -170,3 +171,37 @@ def test_a_certain_program_is_unchanged():
     program = crl.parse("grid {\n#S.G#\n}\n")
     assert program.worlds is None
     assert crl.plan(program).length == 2
+
+
+SHIPPED = sorted((Path(__file__).resolve().parents[1] / "worlds" / "uncertain").glob("*.crl"))
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+def test_shipped_uncertain_worlds(path):
+    text = path.read_text()
+    result = api.plan_conformant(crl.load(path))
+    assert (result.length if result.solvable else None) == conformant_length(worlds(text))
+    assert len(SHIPPED) >= 4
+
+
+def test_cli_plans_proves_and_checks_every_world(tmp_path, capsys):
+    from crl.cli import main
+
+    rocks = str(SHIPPED[[p.stem for p in SHIPPED].index("rocks")])
+    out = tmp_path / "plan.json"
+    assert main(["plan", rocks, "-o", str(out)]) == 0
+    assert "valid in every one of 2 possible worlds" in capsys.readouterr().out
+    assert main(["check", str(out), "--program", rocks]) == 0
+    assert capsys.readouterr().out.count("valid:") == 2
+    bundle = json.loads(out.read_text())
+    bundle["moves"] = bundle["moves"][1:]
+    out.write_text(json.dumps(bundle))
+    assert main(["check", str(out), "--program", rocks]) == 1
+    two_ways = str(SHIPPED[[p.stem for p in SHIPPED].index("two_ways")])
+    assert main(["plan", two_ways]) == 1
+    assert "world 1 (rock(3, 1)); world 2 (rock(3, 3))" in capsys.readouterr().out
+    assert main(["run", two_ways]) == 2
+    assert "uncertain_program" in capsys.readouterr().err
+    assert main(["prove", "follow_goal(X, Y, M)", rocks]) == 2  # not a predicate of the world
+    assert main(["prove", "blocked(3, 1)", two_ways]) == 1
+    assert "fails in world 2 (rock(3, 3))" in capsys.readouterr().out
