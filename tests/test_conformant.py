@@ -205,3 +205,14 @@ def test_cli_plans_proves_and_checks_every_world(tmp_path, capsys):
     assert main(["prove", "follow_goal(X, Y, M)", rocks]) == 2  # not a predicate of the world
     assert main(["prove", "blocked(3, 1)", two_ways]) == 1
     assert "fails in world 2 (rock(3, 3))" in capsys.readouterr().out
+
+
+def test_uncertain_items_print_as_written_and_one_of_stays_a_name():
+    from crl.syntax.parse import parse_text
+
+    text = 'one_of { p(1); q(2), r("a b") }\nlegend "?" one_of("#", ".").\n'
+    items = parse_text(text).items
+    assert "\n".join(map(str, items)) + "\n" == text
+    assert [str(item) for item in parse_text("\n".join(map(str, items))).items] == [str(item) for item in items]
+    program = crl.parse("one_of(1). legend(2). p(X) :- one_of(X).")
+    assert program.worlds is None and sorted(program.facts["one_of"]) == [(1,)]

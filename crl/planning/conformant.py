@@ -36,7 +36,8 @@ from dataclasses import dataclass, field
 
 from crl.engine import evaluate
 from crl.errors import Source, UsageError, WorldError
-from crl.grid import Simulator, World
+from crl.grid import Simulator
+from crl.planning.plan import with_rules
 from crl.program import Program, build
 from crl.program.program import _dynamics_items
 from crl.proof import Proof, extract
@@ -164,7 +165,9 @@ def plan_conformant(program: Program) -> ConformantPlan:
                          f"{program.source} has {len(programs)}", code="too_many_worlds",
                          hint="make fewer cells or facts uncertain (docs/worlds.md)")
     choices = [program.worlds.choices(i) for i in range(len(programs))]
-    steps = _steps(programs)
+    models = [evaluate(world_program, proofs=False, goals=["effect", "no_move", "blocked"])
+              for world_program in programs]
+    steps = _steps(programs, models)
     model = _search(steps, list(range(len(programs))))
     found = sorted(model.facts("conformant"))
     if not found:
@@ -179,7 +182,8 @@ def plan_conformant(program: Program) -> ConformantPlan:
     moves = read_moves(best)
     follow = follow_program(programs[0], moves)
     proofs = [prove_following(program.worlds.program(i, base=follow)) for i in range(len(programs))]
-    replays = [Simulator(_with_hooks(world_program)).replay(moves) for world_program in programs]
+    replays = [Simulator(with_rules(world_program.world, model)).replay(moves)
+               for world_program, model in zip(programs, models)]
     for i, replay in enumerate(replays):
         if replay.invalid or not replay.reached_goal:
             raise WorldError(f"the conformant plan does not replay in world {i + 1} ({', '.join(choices[i])})",
@@ -188,11 +192,10 @@ def plan_conformant(program: Program) -> ConformantPlan:
                           seconds=time.perf_counter() - started)
 
 
-def _steps(programs: list[Program]) -> set:
+def _steps(programs: list[Program], models: list) -> dict:
     """Stage 1: every world's moves, from its own evaluated program, in one shared evaluation."""
     facts: dict[str, set] = {"wstart": set(), "wgoal": set(), "weffect": set(), "wno_move": set()}
-    for w, world_program in enumerate(programs, start=1):
-        model = evaluate(world_program, proofs=False, goals=["effect", "no_move"])
+    for w, (world_program, model) in enumerate(zip(programs, models), start=1):
         world = world_program.world
         facts["wstart"].add((w, *world.start))
         facts["wgoal"].update((w, *cell) for cell in world.goals)
@@ -261,9 +264,3 @@ def prove_following(program: Program) -> Proof:
     if not found:
         raise WorldError("the moves do not reach a goal in this world", code="plan_mismatch")
     return extract(model, "follow_goal", found[0])
-
-
-def _with_hooks(world_program: Program) -> World:
-    from crl.planning.plan import with_rules
-
-    return with_rules(world_program.world, evaluate(world_program, proofs=False, goals=["blocked", "no_move"]))

@@ -206,6 +206,9 @@ class LegendChoice:
     options: tuple[str, ...]
     span: Span | None = field(default=None, compare=False)
 
+    def __str__(self) -> str:
+        return f"legend {_quoted(self.char)} one_of({', '.join(map(_quoted, self.options))})."
+
 
 @dataclass(frozen=True)
 class OneOf:
@@ -213,6 +216,13 @@ class OneOf:
 
     alternatives: tuple[tuple[Rule, ...], ...]
     span: Span | None = field(default=None, compare=False)
+
+    def __str__(self) -> str:
+        return "one_of { " + "; ".join(", ".join(str(fact.head) for fact in alt) for alt in self.alternatives) + " }"
+
+
+def _quoted(char: str) -> str:
+    return '"' + char.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 Item = Rule | Query | Include | GridBlock | Legend | LegendChoice | OneOf

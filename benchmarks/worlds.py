@@ -1,0 +1,103 @@
+"""Conformant planning time, memory and certificate size against the number of possible worlds.
+
+Run from the repository root:
+
+    python benchmarks/worlds.py                 # both families
+    python benchmarks/worlds.py --quick         # small sizes only
+    python benchmarks/worlds.py --json out.json
+
+Families (docs/worlds.md):
+- `cells-K` on an N x N room: K cells at seeded random places are each a wall or floor
+  (`legend "?" one_of("#", ".")`): 2^K worlds.
+- `rocks-N`: a wall across a room with N gaps, a rock in one of them (`one_of` with N
+  alternatives) and one more gap at the far end that no rock blocks: N worlds.
+"seconds" is one `plan_conformant` (median of 3), "beliefs" the belief states the engine derived,
+"peak MB" tracemalloc's peak for one plan, "bundle KB" the size of the `-o` bundle (a proof per world).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import statistics
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import crl  # noqa: E402
+from crl import api  # noqa: E402
+
+CELLS = [(8, k) for k in range(1, 7)] + [(16, k) for k in (2, 4, 6)]
+ROCKS = [4, 8, 16, 32]
+QUICK = {"cells": [(8, 1), (8, 3), (8, 5)], "rocks": [4, 8]}
+
+
+def cells_world(size: int, k: int, seed: int = 1) -> str:
+    """An open size x size room, S top left, G bottom right, k uncertain cells."""
+    rng = random.Random(seed)
+    rows = [["."] * size for _ in range(size)]
+    rows[0][0], rows[-1][-1] = "S", "G"
+    free = [(x, y) for y in range(size) for x in range(size) if rows[y][x] == "."]
+    for x, y in rng.sample(free, k):
+        rows[y][x] = "?"
+    border = "#" * (size + 2)
+    body = "\n".join("#" + "".join(row) + "#" for row in rows)
+    return f"grid {{\n{border}\n{body}\n{border}\n}}\nlegend \"?\" one_of(\"#\", \".\").\n"
+
+
+def rocks_world(n: int) -> str:
+    """A wall with n gaps, one of them blocked by a rock, and a free gap at the far right."""
+    width = 2 * n + 2
+    top = "S" + "." * (width - 1)
+    wall = "".join("." if x % 2 == 1 and x < 2 * n else "#" for x in range(width - 1)) + "."
+    bottom = "." * (width - 1) + "G"
+    border = "#" * (width + 2)
+    rocks = "; ".join(f"rock({2 * i + 2}, 2)" for i in range(n))
+    return (f"grid {{\n{border}\n#{top}#\n#{wall}#\n#{bottom}#\n{border}\n}}\n"
+            f"one_of {{ {rocks} }}\nblocked(X, Y) :- rock(X, Y).\n")
+
+
+def measure(text: str) -> dict:
+    times = []
+    for _ in range(3):
+        program = crl.parse(text)
+        started = time.perf_counter()
+        result = api.plan_conformant(program)
+        times.append(time.perf_counter() - started)
+    tracemalloc.start()
+    result = api.plan_conformant(crl.parse(text))
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    size = len(json.dumps(api.conformant_json(result))) if result.solvable else 0
+    return {"worlds": len(program.worlds), "length": result.length if result.solvable else None,
+            "seconds": statistics.median(times), "beliefs": result.beliefs, "peak_mb": peak / 1e6,
+            "bundle_kb": size / 1e3}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--json", metavar="OUT")
+    args = parser.parse_args(argv)
+    cases = [(f"cells-{k} ({n}x{n})", cells_world(n, k)) for n, k in (QUICK["cells"] if args.quick else CELLS)]
+    cases += [(f"rocks-{n}", rocks_world(n)) for n in (QUICK["rocks"] if args.quick else ROCKS)]
+    rows = []
+    print(f"{'case':<18} {'worlds':>6} {'length':>6} {'seconds':>8} {'beliefs':>8} {'peak MB':>8} {'bundle KB':>9}")
+    for name, text in cases:
+        row = {"case": name} | measure(text)
+        rows.append(row)
+        length = "none" if row["length"] is None else row["length"]
+        print(f"{name:<18} {row['worlds']:>6} {length:>6} {row['seconds']:>8.2f} {row['beliefs']:>8} "
+              f"{row['peak_mb']:>8.1f} {row['bundle_kb']:>9.0f}", flush=True)
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
