@@ -216,3 +216,12 @@ def test_uncertain_items_print_as_written_and_one_of_stays_a_name():
     assert [str(item) for item in parse_text("\n".join(map(str, items))).items] == [str(item) for item in items]
     program = crl.parse("one_of(1). legend(2). p(X) :- one_of(X).")
     assert program.worlds is None and sorted(program.facts["one_of"]) == [(1,)]
+
+
+def test_an_error_in_one_world_names_the_world():
+    with pytest.raises(crl.CrlError, match=r"in world 1 \(cell \(2, 1\) is 'S'\): the map has two starts"):
+        crl.parse('grid {\n#####\n#S?G#\n#####\n}\nlegend "?" one_of("S", ".").\n')
+    later = crl.parse('grid {\n#####\n#S?G#\n#####\n}\nlegend "?" one_of(".", "S").\n')
+    with pytest.raises(crl.CrlError, match=r"in world 2 \(cell \(2, 1\) is 'S'\)") as exc:
+        api.plan_conformant(later)
+    assert exc.value.code == "world_error" and exc.value.span.line == 3

@@ -195,7 +195,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
 
     worlds = possible_worlds(items)
     if worlds is not None:
-        program = build(worlds.items(0), source)
+        program = worlds.named(0, lambda: build(worlds.items(0), source))
         program.worlds = worlds
         worlds.first = program
         return program

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from crl.errors import WorldError
+from crl.errors import CrlError, WorldError
 from crl.syntax import nodes as n
 
 MAX_WORLDS = 4096
@@ -106,9 +106,24 @@ class Worlds:
                     out.setdefault(pred, set()).update(found)
         return out, world
 
+    def named(self, index: int, make):
+        """`make()`, with an error it raises saying which world it arose in (a choice may draw a
+        second start, or a fact of the wrong arity)."""
+        try:
+            return make()
+        except CrlError as exc:
+            if len(self) == 1 or exc.message.startswith("in world "):
+                raise
+            names = ", ".join(self.choices(index)) or "no choice"
+            raise type(exc)(f"in world {index + 1} ({names}): {exc.message}", exc.span, hint=exc.hint,
+                            code=exc.code, notes=exc.notes) from None
+
     def program(self, index: int, base=None):
         """World `index` as a Program: `base` (world 0's program, or a program built from world 0's
         items plus more rules) with world `index`'s facts, sharing its rules, strata and compiled joins."""
+        return self.named(index, lambda: self._program(index, base))
+
+    def _program(self, index: int, base=None):
         base = base if base is not None else self.first
         if index == 0:
             return base
