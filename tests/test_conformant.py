@@ -225,3 +225,11 @@ def test_an_error_in_one_world_names_the_world():
     with pytest.raises(crl.CrlError, match=r"in world 2 \(cell \(2, 1\) is 'S'\)") as exc:
         api.plan_conformant(later)
     assert exc.value.code == "world_error" and exc.value.span.line == 3
+
+
+def test_the_conformant_search_refuses_more_than_64_worlds():
+    program = crl.parse('grid {\n########\n#S????G#\n#.????.#\n########\n}\nlegend "?" one_of("#", ".").\n')
+    assert len(program.worlds) == 256
+    with pytest.raises(crl.CrlError, match="at most 64 worlds") as exc:
+        api.plan_conformant(program)
+    assert exc.value.code == "too_many_worlds" and exc.value.span.line == 7  # the legend entry

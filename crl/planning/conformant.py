@@ -152,18 +152,18 @@ def world_programs(program: Program) -> list[Program]:
 def plan_conformant(program: Program) -> ConformantPlan:
     """The shortest move sequence that, in every possible world, is valid and ends on a goal."""
     started = time.perf_counter()
+    if program.worlds is not None and len(program.worlds) > MAX_BELIEF_WORLDS:
+        raise WorldError(f"a conformant plan is searched over at most {MAX_BELIEF_WORLDS} worlds; "
+                         f"{program.source} has {len(program.worlds)}", program.worlds.options[0].span,
+                         code="too_many_worlds", hint="make fewer cells or facts uncertain (docs/worlds.md)")
     programs = world_programs(program)
-    for i, world_program in enumerate(programs):
+    for world_program in programs:
         if world_program.world is None:
             raise UsageError(f"{program.source} has no grid block", hint="a world file holds a `grid { ... }` map")
         clash = [p for p in FOLLOW_PREDICATES if p in world_program.arities]
         if clash:
             raise WorldError(f"the world uses {clash[0]}, a name the conformant planner reserves",
                              world_program.arities[clash[0]][1], hint=f"rename it; reserved: {', '.join(FOLLOW_PREDICATES)}")
-    if len(programs) > MAX_BELIEF_WORLDS:
-        raise WorldError(f"a conformant plan is searched over at most {MAX_BELIEF_WORLDS} worlds; "
-                         f"{program.source} has {len(programs)}", code="too_many_worlds",
-                         hint="make fewer cells or facts uncertain (docs/worlds.md)")
     choices = [program.worlds.choices(i) for i in range(len(programs))]
     models = [evaluate(world_program, proofs=False, goals=["effect", "no_move", "blocked"])
               for world_program in programs]
