@@ -229,7 +229,34 @@ class Legend:
     span: Span | None = field(default=None, compare=False)
 
 
-Item = Rule | QueryItem | Include | Input | GridBlock | Legend
+@dataclass(frozen=True)
+class LegendChoice:
+    """`legend "?" one_of("#", ".").`: each `char` cell of the map is, in a possible world, one of `options`."""
+
+    char: str
+    options: tuple[str, ...]
+    span: Span | None = field(default=None, compare=False)
+
+    def __str__(self) -> str:
+        return f"legend {_quoted(self.char)} one_of({', '.join(map(_quoted, self.options))})."
+
+
+@dataclass(frozen=True)
+class OneOf:
+    """`one_of { p(1); q(2), r(3) }`: in each possible world exactly one alternative's facts hold."""
+
+    alternatives: tuple[tuple[Rule, ...], ...]
+    span: Span | None = field(default=None, compare=False)
+
+    def __str__(self) -> str:
+        return "one_of { " + "; ".join(", ".join(str(fact.head) for fact in alt) for alt in self.alternatives) + " }"
+
+
+def _quoted(char: str) -> str:
+    return '"' + _ESCAPED.sub(_escape, char) + '"'
+
+
+Item = Rule | QueryItem | Include | Input | GridBlock | Legend | LegendChoice | OneOf
 
 
 @dataclass(frozen=True)
