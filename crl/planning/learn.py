@@ -1,0 +1,361 @@
+"""Learning by safe trial: episodes in a world with hidden dynamics, every learned fact resting on an observation.
+
+Owns: `learn(hidden, ...) -> Learning`. The agent's knowledge is a crl program, the fixed rules
+of crl/grid/learning.crl over facts given as data: what the agent sees of the map, where it
+stands, and the observations it has made (`observed_cell`, `observed_door`, `observed_heat`,
+each with the episode and the step). Planning is the engine's: semi-naive evaluation stopped
+at the first `plan_goal`, whose recorded derivation is a shortest plan, read off the proof.
+
+The loop. In each episode the agent plans with what it knows, optimistic about transitions it
+has not tried (an unknown cell may be floor, an untried key may open a door) but never into a
+cell any outcome of which may be fatal: a risky cell is planned through only once an
+observation proves it safe. It executes the plan up to its first try, observes the outcome,
+records it (an input fact), and plans again. With no plan to the goal, it walks to a cell where
+it can feel whether an unresolved risky cell borders lava (`probe`). A successful try adds the
+observation that a general rule reads (`opens(M, D) :- observed_door(E, T, D, M, open).`), so
+every learned fact's proof node has the observation among its premises; a failed try adds
+only the record that it was tried, which the optimistic rules read so as never to try it again.
+The run ends when a plan from the start needs no try (the shortest plan under every world
+consistent with what was observed is then known), when nothing is left to try, or when the
+environment contradicts an earlier observation (reported; the contradicting observation is
+not admitted).
+
+Does not own: the truth or the environment (crl/grid/hidden.py), the rules (learning.crl).
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass, field
+from importlib import resources
+
+from crl.engine import evaluate
+from crl.errors import Source
+from crl.grid import MOVES
+from crl.grid.hidden import Environment, HiddenWorld
+from crl.program import Program, build
+from crl.proof import Proof, extract
+from crl.syntax.parse import parse_text
+
+Cell = tuple[int, int]
+LEARNING_NAME = "crl/grid/learning.crl"
+_DIRECTIONS = {delta: move for move, delta in MOVES.items()}
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the agent observed at `step` of `episode`: an input fact of its knowledge."""
+
+    episode: int
+    step: int
+    kind: str          # cell, door or heat
+    subject: tuple     # (x, y) for a cell or heat, (door, mask) for a door
+    outcome: str       # floor/wall, open/shut, warm/cool
+
+    @property
+    def pred(self) -> str:
+        return f"observed_{self.kind}"
+
+    @property
+    def args(self) -> tuple:
+        return (self.episode, self.step, *self.subject, self.outcome)
+
+    def to_json(self) -> dict:
+        return {"episode": self.episode, "step": self.step, "fact": {"pred": self.pred, "args": list(self.args)}}
+
+
+@dataclass(frozen=True)
+class Try:
+    """A transition attempted without knowing its outcome, and what happened."""
+
+    episode: int
+    step: int
+    what: str
+    outcome: str
+    success: bool
+
+
+@dataclass
+class Learning:
+    """The outcome of a run: the tries, the observations, what was learned, and the final plan."""
+
+    hidden: HiddenWorld
+    tries: list[Try] = field(default_factory=list)
+    observations: list[Observation] = field(default_factory=list)
+    episodes: int = 0
+    moves: int = 0
+    fatal: int = 0
+    moves_to_first_success: int | None = None
+    moves_to_optimal: int | None = None
+    successes: int = 0
+    final_proof: Proof | None = None
+    final_moves: list[str] = field(default_factory=list)
+    ended: str = ""
+    inconsistency: dict | None = None
+    seconds: float = 0.0
+    key_bits: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def failed_tries(self) -> int:
+        return sum(not t.success for t in self.tries)
+
+    def learned(self) -> list[tuple[str, tuple, Observation]]:
+        """Each learned fact with the observation that is its witness."""
+        out = []
+        for obs in self.observations:
+            if obs.kind == "cell" and obs.outcome == "floor":
+                out.append(("known_floor", obs.subject, obs))
+            elif obs.kind == "door" and obs.outcome == "open":
+                out.append(("opens", (obs.subject[1], obs.subject[0]), obs))
+            elif obs.kind == "heat" and obs.outcome == "cool":
+                x, y = obs.subject
+                out += [("safe", (x + dx, y + dy), obs) for dx, dy in MOVES.values()
+                        if (x + dx, y + dy) in self.hidden.risky]
+        return out
+
+    def letters(self, mask: int) -> list[str]:
+        return sorted(k for k, b in self.key_bits.items() if mask & b)
+
+
+@functools.cache
+def _rules() -> tuple:
+    text = resources.files("crl.grid").joinpath("learning.crl").read_text(encoding="utf-8")
+    return parse_text(text, Source(LEARNING_NAME, text)).items
+
+
+def door_name(cell: Cell) -> str:
+    """The symbol naming the door on `cell` in the agent's knowledge: its letter says nothing."""
+    return f"door_{cell[0]}_{cell[1]}"
+
+
+def knowledge_program(hidden: HiddenWorld) -> Program:
+    """The agent's knowledge before any observation: the rules and what it sees of the map."""
+    world = hidden.world
+    program = build(list(_rules()), LEARNING_NAME)
+    hidden_cells = hidden.unknown | hidden.risky
+    cells = [(x, y) for y in range(world.height) for x in range(world.width)
+             if (x, y) not in world.walls and (x, y) not in hidden_cells and (x, y) not in world.doors]
+    bits = key_bits(hidden)
+    program.add_facts("floor", cells)
+    program.add_facts("goal", sorted(world.goals))
+    program.add_facts("key", [(k, x, y) for (x, y), k in sorted(world.keys.items())])
+    program.add_facts("key_bit", sorted(bits.items()))
+    program.add_facts("unknown", sorted(hidden.unknown))
+    program.add_facts("risky", sorted(hidden.risky))
+    program.add_facts("door", [(door_name(c), *c) for c in sorted(world.doors)])
+    return program
+
+
+def key_bits(hidden: HiddenWorld) -> dict[str, int]:
+    """The bit of each key the map shows (door letters are not keys the agent knows of)."""
+    return {k: 1 << i for i, k in enumerate(sorted(set(hidden.world.keys.values())))}
+
+
+class Knowledge:
+    """What the agent knows: the base program and the observations so far; plans with them."""
+
+    def __init__(self, hidden: HiddenWorld):
+        self.hidden = hidden
+        self.base = knowledge_program(hidden)
+        self.bits = key_bits(hidden)
+        self.observations: list[Observation] = []
+        self.floor: set[Cell] = set()            # unknown cells found to be floor
+        self.tried_cells: dict[Cell, Observation] = {}
+        self.opens: dict[Cell, list[tuple[int, Observation]]] = {}
+        self.shut: dict[Cell, int] = {}           # union of the masks tried in vain on each door
+        self.heat: dict[Cell, Observation] = {}
+        self.evaluations = 0
+
+    def mask(self, keys) -> int:
+        return sum(self.bits[k] for k in keys if k in self.bits)
+
+    def record(self, obs: Observation) -> None:
+        self.observations.append(obs)
+        if obs.kind == "cell":
+            self.tried_cells[obs.subject] = obs
+            if obs.outcome == "floor":
+                self.floor.add(obs.subject)
+        elif obs.kind == "door":
+            door, mask = obs.subject
+            cell = _door_cell(door)
+            if obs.outcome == "open":
+                self.opens.setdefault(cell, []).append((mask, obs))
+            else:
+                self.shut[cell] = self.shut.get(cell, 0) | mask
+        else:
+            self.heat[obs.subject] = obs
+
+    def program(self, state: Cell, mask: int, optimistic: bool) -> Program:
+        changes: dict[str, tuple[set, set]] = {"now": ({(*state, mask)}, set())}
+        if optimistic:
+            changes["optimistic"] = ({()}, set())
+        for obs in self.observations:
+            changes.setdefault(obs.pred, (set(), set()))[0].add(obs.args)
+        return self.base.with_facts(changes)
+
+    def plan(self, pos: Cell, mask: int, *, optimistic: bool = True, goal: str = "plan_goal") -> Proof | None:
+        """The shortest plan from (pos, mask) to a goal (or to a `probe` cell), as a proof, or None."""
+        program = self.program(pos, mask, optimistic)
+        model = evaluate(program, goals=[goal], stop_when=goal)
+        self.evaluations += 1
+        found = sorted(model.facts(goal))
+        if not found:
+            return None
+        proofs = [extract(model, goal, args) for args in found]
+        return min(proofs, key=lambda proof: (proof.height, proof.goal.args))
+
+    def is_try(self, mask: int, target: Cell) -> str | None:
+        """What is unknown about entering `target` holding `mask`: "cell", "door", or None (known)."""
+        if target in self.hidden.unknown or target in self.hidden.risky:
+            return None if target in self.floor else "cell"
+        if target in self.hidden.world.doors:
+            known = any(mask & n == n for n, _ in self.opens.get(target, ()))
+            return None if known else "door"
+        return None
+
+    def expected(self, mask: int, target: Cell) -> Observation | None:
+        """The observation that says entering `target` holding `mask` succeeds (None for what the agent sees)."""
+        if target in self.floor:
+            return self.tried_cells[target]
+        for n, obs in self.opens.get(target, ()):
+            if mask & n == n:
+                return obs
+        return None
+
+
+def _door_cell(name: str) -> Cell:
+    _, x, y = name.split("_")
+    return int(x), int(y)
+
+
+def path_of(proof: Proof) -> list[tuple[int, int, int]]:
+    """The states (x, y, mask) of a plan proof, from where the agent stands to the end."""
+    nodes = proof.nodes
+    chain = []
+    i: int | None = len(nodes) - 1
+    while i is not None:
+        if nodes[i].pred == "at":
+            chain.append(tuple(nodes[i].args))
+        i = next((p for p in nodes[i].premises if nodes[p].pred == "at"), None)
+    chain.reverse()
+    return chain
+
+
+def moves_of(chain: list[tuple[int, int, int]]) -> list[str]:
+    return [_DIRECTIONS[(b[0] - a[0], b[1] - a[1])] for a, b in zip(chain, chain[1:])]
+
+
+def learn(hidden: HiddenWorld, *, episodes: int = 50, max_moves: int = 20000,
+          environment: Environment | None = None) -> Learning:
+    """Run episodes of safe trial in `hidden` (or in `environment`, which holds its truth) until the
+    shortest plan is known, nothing is left to try, or the environment contradicts itself."""
+    started = time.perf_counter()
+    env = environment or Environment(hidden)
+    knowledge = Knowledge(hidden)
+    result = Learning(hidden, observations=knowledge.observations, key_bits=knowledge.bits)
+    run = _Run(env, knowledge, result, max_moves)
+    for episode in range(1, episodes + 1):
+        result.episodes = episode
+        outcome = run.episode(episode)
+        if outcome in ("optimal", "stuck", "inconsistent", "budget"):
+            result.ended = outcome
+            break
+    else:
+        result.ended = "episodes"
+    start = hidden.world.start
+    result.final_proof = knowledge.plan(start, 0, optimistic=False)
+    if result.final_proof is not None:
+        result.final_moves = moves_of(path_of(result.final_proof))
+    result.seconds = time.perf_counter() - started
+    return result
+
+
+class _Run:
+    def __init__(self, env: Environment, knowledge: Knowledge, result: Learning, max_moves: int):
+        self.env, self.knowledge, self.result, self.max_moves = env, knowledge, result, max_moves
+
+    def episode(self, episode: int) -> str:
+        """Play one episode; its outcome: success, optimal (success with no try), stuck, inconsistent, fatal, budget."""
+        env, knowledge, result = self.env, self.knowledge, self.result
+        state = env.reset()
+        step = 0
+        moves_before = result.moves
+        if not self.sense(episode, step, state.pos):
+            return "inconsistent"
+        tried = False
+        while True:
+            mask = knowledge.mask(state.keys)
+            proof = knowledge.plan(state.pos, mask)
+            if proof is None and knowledge.hidden.warmth:
+                proof = knowledge.plan(state.pos, mask, goal="probe")
+                tried = True
+            if proof is None:
+                return "stuck"
+            chain = path_of(proof)
+            for (x, y, m), move in zip(chain, moves_of(chain)):
+                if result.moves >= self.max_moves:
+                    return "budget"
+                dx, dy = MOVES[move]
+                target = (x + dx, y + dy)
+                unknown = knowledge.is_try(m, target)
+                expected = knowledge.expected(m, target)
+                after, outcome = env.step(state, move)
+                step += 1
+                result.moves += 1
+                if outcome == "fatal":
+                    result.fatal += 1
+                    return "fatal"
+                if unknown is None:
+                    if outcome != "moved":
+                        self.contradiction(episode, step, f"entering {target}", outcome, expected)
+                        return "inconsistent"
+                    state = after
+                else:
+                    tried = True
+                    success = outcome == "moved"
+                    if unknown == "cell":
+                        obs = Observation(episode, step, "cell", target, "floor" if success else "wall")
+                        what = f"enter the unknown cell ({target[0]},{target[1]})"
+                    else:
+                        obs = Observation(episode, step, "door", (door_name(target), m), "open" if success else "shut")
+                        held = ", ".join(result.letters(m)) or "no key"
+                        what = f"open the door at ({target[0]},{target[1]}) holding {held}"
+                    knowledge.record(obs)
+                    result.tries.append(Try(episode, step, what, outcome, success))
+                    state = after
+                if state.pos != target:
+                    break  # a failed try: plan again from here
+                if not self.sense(episode, step, state.pos):
+                    return "inconsistent"
+                if state.pos in knowledge.hidden.world.goals:
+                    result.successes += 1
+                    if result.moves_to_first_success is None:
+                        result.moves_to_first_success = result.moves
+                    if not tried:
+                        result.moves_to_optimal = moves_before
+                        return "optimal"
+                    return "success"
+                if unknown is not None:
+                    break  # a successful try: plan again with what it taught
+
+    def sense(self, episode: int, step: int, cell: Cell) -> bool:
+        """Feel the warmth on `cell` and record it the first time; False on a contradiction."""
+        warm = self.env.warm(cell)
+        if warm is None:
+            return True
+        heat = "warm" if warm else "cool"
+        earlier = self.knowledge.heat.get(cell)
+        if earlier is not None:
+            if earlier.outcome != heat:
+                self.contradiction(episode, step, f"the warmth on {cell}", heat, earlier)
+                return False
+            return True
+        self.knowledge.record(Observation(episode, step, "heat", cell, heat))
+        return True
+
+    def contradiction(self, episode: int, step: int, what: str, outcome: str, earlier: Observation | None) -> None:
+        self.result.inconsistency = {
+            "episode": episode, "step": step, "what": what, "outcome": outcome,
+            "earlier": earlier.to_json() if earlier else None,
+        }
