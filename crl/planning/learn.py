@@ -359,3 +359,10 @@ class _Run:
             "episode": episode, "step": step, "what": what, "outcome": outcome,
             "earlier": earlier.to_json() if earlier else None,
         }
+
+
+def hidden_of(program: Program) -> HiddenWorld:
+    """The hidden world of a world program: its map is the truth, its legend says what is hidden."""
+    from crl.planning.plan import world_of
+
+    return HiddenWorld.of(world_of(program), warmth=bool(program.facts.get("warmth")))

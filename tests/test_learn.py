@@ -1,0 +1,76 @@
+"""The safe learner (crl/planning/learn.py) on generated hidden worlds, against an independent reference."""
+
+from __future__ import annotations
+
+import pytest
+
+import crl
+from crl.grid.hidden import Environment
+from crl.planning.learn import _door_cell, hidden_of, learn
+from hiddengen import discoverable, hidden_world, truth
+
+SEEDS = range(160)
+
+
+def run(text: str, **options):
+    program = crl.parse(text)
+    return learn(hidden_of(program), **options)
+
+
+def resolved_unknowns(result) -> int:
+    """The distinct unknowns the tries resolved: each cell tried, each (key, door) a door try covered."""
+    cells, pairs = set(), set()
+    for obs in result.observations:
+        if obs.kind == "cell":
+            cells.add(obs.subject)
+        elif obs.kind == "door":
+            door, mask = obs.subject
+            pairs |= {(k, door) for k in result.letters(mask)}
+    return len(cells) + len(pairs)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_generated_hidden_world(seed):
+    text = hidden_world(seed)
+    result = run(text)
+    facts = truth(text)
+    assert result.fatal == 0
+    assert result.ended in ("optimal", "stuck"), result.ended
+    assert result.inconsistency is None
+    assert (result.successes > 0) == discoverable(text)
+    for pred, args, obs in result.learned():
+        if pred == "known_floor":
+            assert args in facts["floor"]
+        elif pred == "opens":
+            assert facts["door_key"][_door_cell(args[1])] in result.letters(args[0])
+        else:
+            assert args not in facts["lava"]
+    assert result.failed_tries <= resolved_unknowns(result)
+    seen_cells = [o.subject for o in result.observations if o.kind == "cell"]
+    assert len(seen_cells) == len(set(seen_cells))
+    ruled_out: dict[str, set] = {}
+    for obs in (o for o in result.observations if o.kind == "door"):
+        door, mask = obs.subject
+        assert not set(result.letters(mask)) <= ruled_out.get(door, set()), "a door tried again with keys tried in vain"
+        if obs.outcome == "shut":
+            ruled_out.setdefault(door, set()).update(result.letters(mask))
+    if result.successes:
+        checked = crl.check(result.final_proof.to_json())
+        assert checked.valid, checked.message
+        env = Environment(result.hidden)
+        state = env.reset()
+        for move in result.final_moves:
+            state, outcome = env.step(state, move)
+            assert outcome == "moved"
+        assert state.pos in result.hidden.world.goals
+    else:
+        assert result.final_proof is None
+
+
+def test_generated_worlds_cover_every_kind():
+    texts = [hidden_world(seed) for seed in SEEDS]
+    reachable = sum(discoverable(text) for text in texts)
+    assert 30 <= reachable <= len(texts) - 30
+    for char in ",%;&~":
+        assert sum(char in text.split("}")[0] for text in texts) >= 30
+    assert sum(any(c in "ABCD" for c in text.split("}")[0]) for text in texts) >= 50
