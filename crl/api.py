@@ -732,6 +732,30 @@ def has_agents(program: Program) -> bool:
     return program.world is not None and bool(program.world.agents)
 
 
+def learn(program: Program, *, episodes: int = 50):
+    """Learn a world with hidden dynamics by safe trial (docs/learning.md): the tries, what each taught,
+    and the final plan whose proof cites the observations it rests on."""
+    from crl.planning.learn import hidden_of, learn as _learn
+
+    if not isinstance(program, Program):
+        raise UsageError(f"learn() needs a world Program (from crl.load or crl.parse), got {type(program).__name__}")
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise UsageError(f"learn(episodes=...) is a positive integer, got {episodes!r}")
+    return _learn(hidden_of(program), episodes=episodes)
+
+
+def learn_text(result) -> str:
+    from crl.planning.learn import describe
+
+    return describe(result)
+
+
+def learn_json(result) -> dict:
+    from crl.planning.learn import to_json
+
+    return to_json(result)
+
+
 __all__ = [
     "__version__",
     "Answers",
@@ -758,6 +782,9 @@ __all__ = [
     "explain",
     "export_coq",
     "has_agents",
+    "learn",
+    "learn_json",
+    "learn_text",
     "load",
     "minigrid",
     "minigrid_compare",

@@ -74,3 +74,55 @@ def test_generated_worlds_cover_every_kind():
     for char in ",%;&~":
         assert sum(char in text.split("}")[0] for text in texts) >= 30
     assert sum(any(c in "ABCD" for c in text.split("}")[0]) for text in texts) >= 50
+
+
+class OpensOnce(Environment):
+    """A non-stationary world: each door lets the agent through once, then stays locked."""
+
+    def __init__(self, hidden):
+        super().__init__(hidden)
+        self.passed = set()
+
+    def step(self, state, move):
+        after, outcome = super().step(state, move)
+        if outcome == "moved" and after.pos in self.hidden.world.doors:
+            if after.pos in self.passed:
+                return state, "locked"
+            self.passed.add(after.pos)
+        return after, outcome
+
+
+class FlickeringWarmth(Environment):
+    """A lying sensor: the second time the agent feels a cell, the warmth is the opposite."""
+
+    def __init__(self, hidden):
+        super().__init__(hidden)
+        self.felt = set()
+
+    def warm(self, cell):
+        warm = super().warm(cell)
+        if cell in self.felt:
+            return not warm
+        self.felt.add(cell)
+        return warm
+
+
+DOORS = "grid {\n#########\n#S.a.b..#\n#.......#\n####A####\n#.......#\n#.#####B#\n#.....#G#\n#########\n}\n"
+
+
+@pytest.mark.parametrize("environment, text", [(OpensOnce, DOORS), (FlickeringWarmth, DOORS + "warmth.\n")])
+def test_contradiction_is_reported_and_admits_nothing(environment, text):
+    hidden = hidden_of(crl.parse(text))
+    honest = learn(hidden)
+    assert honest.inconsistency is None and honest.final_proof is not None
+    result = learn(hidden, environment=environment(hidden))
+    assert result.ended == "inconsistent"
+    found = result.inconsistency
+    assert found["earlier"] is not None
+    earlier = found["earlier"]["fact"]
+    assert any(o.pred == earlier["pred"] and list(o.args) == earlier["args"] for o in result.observations)
+    assert not any((o.episode, o.step) == (found["episode"], found["step"]) and o.kind != "heat"
+                   for o in result.observations)
+    assert result.final_proof is None
+    heat = [o.subject for o in result.observations if o.kind == "heat"]
+    assert len(heat) == len(set(heat))

@@ -64,9 +64,11 @@ class HiddenWorld:
                                    drawing=())
 
     def view(self) -> tuple[str, ...]:
-        """The map as the agent sees it: `?` and `!` for what it does not know; doors keep their letters,
-        which say nothing about their keys."""
+        """The map as the agent sees it: `?` and `!` for what it does not know, `+` for a door (its letter
+        would say which key opens it)."""
         rows = [list(row) for row in self.world.drawing]
+        for x, y in self.world.doors:
+            rows[y][x] = "+"
         for x, y in self.unknown:
             rows[y][x] = "?"
         for x, y in self.risky:

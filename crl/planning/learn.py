@@ -36,6 +36,7 @@ from crl.grid import MOVES
 from crl.grid.hidden import Environment, HiddenWorld
 from crl.program import Program, build
 from crl.proof import Proof, extract
+from crl.syntax.nodes import format_fact
 from crl.syntax.parse import parse_text
 
 Cell = tuple[int, int]
@@ -101,18 +102,19 @@ class Learning:
         return sum(not t.success for t in self.tries)
 
     def learned(self) -> list[tuple[str, tuple, Observation]]:
-        """Each learned fact with the observation that is its witness."""
-        out = []
+        """Each learned fact with the first observation that is a witness of it."""
+        out: list[tuple[str, tuple, Observation]] = []
         for obs in self.observations:
             if obs.kind == "cell" and obs.outcome == "floor":
                 out.append(("known_floor", obs.subject, obs))
             elif obs.kind == "door" and obs.outcome == "open":
                 out.append(("opens", (obs.subject[1], obs.subject[0]), obs))
             elif obs.kind == "heat" and obs.outcome == "cool":
-                x, y = obs.subject
-                out += [("safe", (x + dx, y + dy), obs) for dx, dy in MOVES.values()
-                        if (x + dx, y + dy) in self.hidden.risky]
-        return out
+                out += [("safe", c, obs) for c in _neighbours(obs.subject) if c in self.hidden.risky]
+        first: dict[tuple, tuple[str, tuple, Observation]] = {}
+        for item in out:
+            first.setdefault(item[:2], item)
+        return list(first.values())
 
     def letters(self, mask: int) -> list[str]:
         return sorted(k for k, b in self.key_bits.items() if mask & b)
@@ -165,6 +167,7 @@ class Knowledge:
         self.opens: dict[Cell, list[tuple[int, Observation]]] = {}
         self.shut: dict[Cell, int] = {}           # union of the masks tried in vain on each door
         self.heat: dict[Cell, Observation] = {}
+        self.safe: set[Cell] = set()              # cells next to a cell felt cool
         self.evaluations = 0
 
     def mask(self, keys) -> int:
@@ -185,6 +188,8 @@ class Knowledge:
                 self.shut[cell] = self.shut.get(cell, 0) | mask
         else:
             self.heat[obs.subject] = obs
+            if obs.outcome == "cool":
+                self.safe.update(_neighbours(obs.subject))
 
     def program(self, state: Cell, mask: int, optimistic: bool) -> Program:
         changes: dict[str, tuple[set, set]] = {"now": ({(*state, mask)}, set())}
@@ -222,6 +227,10 @@ class Knowledge:
             if mask & n == n:
                 return obs
         return None
+
+
+def _neighbours(cell: Cell) -> list[Cell]:
+    return [(cell[0] + dx, cell[1] + dy) for dx, dy in MOVES.values()]
 
 
 def _door_cell(name: str) -> Cell:
@@ -263,8 +272,8 @@ def learn(hidden: HiddenWorld, *, episodes: int = 50, max_moves: int = 20000,
             break
     else:
         result.ended = "episodes"
-    start = hidden.world.start
-    result.final_proof = knowledge.plan(start, 0, optimistic=False)
+    if result.inconsistency is None:  # a contradicted knowledge base claims no plan
+        result.final_proof = knowledge.plan(hidden.world.start, 0, optimistic=False)
     if result.final_proof is not None:
         result.final_moves = moves_of(path_of(result.final_proof))
     result.seconds = time.perf_counter() - started
@@ -281,9 +290,9 @@ class _Run:
         state = env.reset()
         step = 0
         moves_before = result.moves
-        if not self.sense(episode, step, state.pos):
+        if self.sense(episode, step, state.pos) is None:
             return "inconsistent"
-        tried = False
+        tried = False  # whether this episode learned anything: if not, its plan was the shortest
         while True:
             mask = knowledge.mask(state.keys)
             proof = knowledge.plan(state.pos, mask)
@@ -316,7 +325,8 @@ class _Run:
                     success = outcome == "moved"
                     if unknown == "cell":
                         obs = Observation(episode, step, "cell", target, "floor" if success else "wall")
-                        what = f"enter the unknown cell ({target[0]},{target[1]})"
+                        kind = "risky" if target in knowledge.hidden.risky else "unknown"
+                        what = f"enter the {kind} cell ({target[0]},{target[1]})"
                     else:
                         obs = Observation(episode, step, "door", (door_name(target), m), "open" if success else "shut")
                         held = ", ".join(result.letters(m)) or "no key"
@@ -326,7 +336,8 @@ class _Run:
                     state = after
                 if state.pos != target:
                     break  # a failed try: plan again from here
-                if not self.sense(episode, step, state.pos):
+                proved = self.sense(episode, step, state.pos)
+                if proved is None:
                     return "inconsistent"
                 if state.pos in knowledge.hidden.world.goals:
                     result.successes += 1
@@ -336,23 +347,29 @@ class _Run:
                         result.moves_to_optimal = moves_before
                         return "optimal"
                     return "success"
-                if unknown is not None:
-                    break  # a successful try: plan again with what it taught
+                if unknown is not None or proved:
+                    tried = True
+                    break  # a successful try, or a risky cell proved safe: plan again with what it taught
 
-    def sense(self, episode: int, step: int, cell: Cell) -> bool:
-        """Feel the warmth on `cell` and record it the first time; False on a contradiction."""
+    def sense(self, episode: int, step: int, cell: Cell) -> bool | None:
+        """Feel the warmth on `cell` and record it the first time. Whether that proved an untried risky
+        cell safe; None on a contradiction."""
         warm = self.env.warm(cell)
         if warm is None:
-            return True
+            return False
         heat = "warm" if warm else "cool"
         earlier = self.knowledge.heat.get(cell)
         if earlier is not None:
             if earlier.outcome != heat:
                 self.contradiction(episode, step, f"the warmth on {cell}", heat, earlier)
-                return False
-            return True
-        self.knowledge.record(Observation(episode, step, "heat", cell, heat))
-        return True
+                return None
+            return False
+        knowledge = self.knowledge
+        proved = not warm and any(
+            c in knowledge.hidden.risky and c not in knowledge.tried_cells and c not in knowledge.safe
+            for c in _neighbours(cell))
+        knowledge.record(Observation(episode, step, "heat", cell, heat))
+        return proved
 
     def contradiction(self, episode: int, step: int, what: str, outcome: str, earlier: Observation | None) -> None:
         self.result.inconsistency = {
@@ -366,3 +383,80 @@ def hidden_of(program: Program) -> HiddenWorld:
     from crl.planning.plan import world_of
 
     return HiddenWorld.of(world_of(program), warmth=bool(program.facts.get("warmth")))
+
+
+_ENDINGS = {
+    "optimal": "a plan from the start needed no try, so no plan through untried transitions is shorter",
+    "stuck": "nothing is left to try: no goal is reachable with what can be learned safely",
+    "inconsistent": "the environment contradicted an earlier observation; nothing was learned from it",
+    "budget": "the move budget ran out",
+    "episodes": "the episodes ran out",
+}
+
+
+def _fact(pred: str, args: tuple) -> str:
+    return format_fact(pred, args)
+
+
+def rests_on(result: Learning) -> list[str]:
+    """The observations the final plan's proof has among its axioms: the trials it rests on."""
+    if result.final_proof is None:
+        return []
+    return [_fact(node.pred, node.args) for node in result.final_proof.nodes
+            if node.clause is None and node.pred.startswith("observed_")]
+
+
+def describe(result: Learning) -> str:
+    """The run as a person reads it: what was hidden, the tries, what was learned and from which trial,
+    how it ended, and the final plan with the observations its proof rests on."""
+    hidden = result.hidden
+    world = hidden.world
+    lines = [f"hidden: {len(hidden.unknown)} unknown cell(s) `?`, {len(hidden.risky)} risky cell(s) `!`, "
+             f"{len(world.doors)} door(s) whose key is unknown; warmth next to lava: "
+             f"{'felt' if hidden.warmth else 'not felt'}", "the agent sees:", *hidden.view(), "", "tries:"]
+    lines += [f"  episode {t.episode} step {t.step}: {t.what}: {'succeeded' if t.success else t.outcome}"
+              for t in result.tries] or ["  none"]
+    lines += ["", "learned (each with the observation it rests on):"]
+    lines += [f"  {_fact(pred, args)} from {_fact(obs.pred, obs.args)}" for pred, args, obs in result.learned()] \
+        or ["  nothing"]
+    lines += ["", f"ended after {result.episodes} episode(s), {result.moves} moves: {_ENDINGS[result.ended]}"]
+    if result.inconsistency:
+        found = result.inconsistency
+        earlier = found["earlier"]["fact"] if found["earlier"] else None
+        lines.append(f"  episode {found['episode']} step {found['step']}: {found['what']}: {found['outcome']}, "
+                     f"against {_fact(earlier['pred'], tuple(earlier['args'])) if earlier else 'what the map shows'}")
+    lines.append(f"fatal actions: {result.fatal}; tries: {len(result.tries)}, failed: {result.failed_tries}; "
+                 f"moves until the first success: {_or_none(result.moves_to_first_success)}, "
+                 f"until the shortest plan was known: {_or_none(result.moves_to_optimal)}")
+    if result.final_proof is None:
+        lines.append("final plan: none")
+    else:
+        proof = result.final_proof
+        lines.append(f"final plan, with what was learned and no optimism: {len(result.final_moves)} moves: "
+                     f"{' '.join(result.final_moves)}")
+        lines.append(f"proof: {proof.steps} steps ({_fact(proof.goal.pred, proof.goal.args)}), resting on: "
+                     f"{', '.join(rests_on(result)) or 'no observation'}")
+    return "\n".join(lines) + "\n"
+
+
+def _or_none(value) -> str:
+    return "never" if value is None else str(value)
+
+
+def to_json(result: Learning) -> dict:
+    plan = None
+    if result.final_proof is not None:
+        plan = {"length": len(result.final_moves), "moves": result.final_moves, "rests_on": rests_on(result),
+                "proof": result.final_proof.to_json()}
+    return {
+        "view": list(result.hidden.view()), "ended": result.ended, "episodes": result.episodes,
+        "moves": result.moves, "fatal_actions": result.fatal, "tries": [
+            {"episode": t.episode, "step": t.step, "what": t.what, "outcome": t.outcome, "success": t.success}
+            for t in result.tries],
+        "failed_tries": result.failed_tries,
+        "observations": [obs.to_json() for obs in result.observations],
+        "learned": [{"fact": {"pred": pred, "args": list(args)}, "witness": obs.to_json()}
+                    for pred, args, obs in result.learned()],
+        "moves_to_first_success": result.moves_to_first_success, "moves_to_optimal": result.moves_to_optimal,
+        "inconsistency": result.inconsistency, "plan": plan,
+    }
