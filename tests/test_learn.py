@@ -32,7 +32,17 @@ def resolved_unknowns(result) -> int:
 @pytest.mark.parametrize("seed", SEEDS)
 def test_generated_hidden_world(seed):
     text = hidden_world(seed)
-    result = run(text)
+    check_run(text, run(text))
+
+
+@pytest.mark.parametrize("seed", range(0, 160, 8))
+def test_maintained_search_learns_as_well(seed):
+    """Re-planning by repairing the previous search (Maintained) keeps every property."""
+    text = hidden_world(seed)
+    check_run(text, run(text, maintained=True))
+
+
+def check_run(text, result):
     facts = truth(text)
     assert result.fatal == 0
     assert result.ended in ("optimal", "stuck"), result.ended

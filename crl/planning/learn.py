@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 
 from crl.engine import evaluate
+from crl.engine.maintain import Maintained
 from crl.errors import Source
 from crl.grid import MOVES
 from crl.grid.hidden import Environment, HiddenWorld
@@ -157,9 +158,13 @@ def key_bits(hidden: HiddenWorld) -> dict[str, int]:
 class Knowledge:
     """What the agent knows: the base program and the observations so far; plans with them."""
 
-    def __init__(self, hidden: HiddenWorld):
+    def __init__(self, hidden: HiddenWorld, maintained: bool = False):
         self.hidden = hidden
         self.base = knowledge_program(hidden)
+        self.maintained = maintained
+        self._maintained: Maintained | None = None  # the optimistic goal search, kept up to date
+        self._synced = 0                            # observations already given to it
+        self._now: tuple | None = None
         self.bits = key_bits(hidden)
         self.observations: list[Observation] = []
         self.floor: set[Cell] = set()            # unknown cells found to be floor
@@ -201,14 +206,30 @@ class Knowledge:
 
     def plan(self, pos: Cell, mask: int, *, optimistic: bool = True, goal: str = "plan_goal") -> Proof | None:
         """The shortest plan from (pos, mask) to a goal (or to a `probe` cell), as a proof, or None."""
-        program = self.program(pos, mask, optimistic)
-        model = evaluate(program, goals=[goal], stop_when=goal)
         self.evaluations += 1
+        if self.maintained and optimistic and goal == "plan_goal":
+            model = self._update(pos, mask)
+        else:
+            model = evaluate(self.program(pos, mask, optimistic), goals=[goal], stop_when=goal)
         found = sorted(model.facts(goal))
         if not found:
             return None
         proofs = [extract(model, goal, args) for args in found]
         return min(proofs, key=lambda proof: (proof.height, proof.goal.args))
+
+    def _update(self, pos: Cell, mask: int):
+        """The optimistic search from (pos, mask), repaired from the previous one: a new position and new
+        observations are a small change of its input facts."""
+        now = (*pos, mask)
+        if self._maintained is None:
+            self._maintained = Maintained(self.program(pos, mask, True), goals=["plan_goal"], stop_when="plan_goal")
+        else:
+            add: dict[str, list] = {"now": [now]}
+            for obs in self.observations[self._synced:]:
+                add.setdefault(obs.pred, []).append(obs.args)
+            self._maintained.update(add=add, remove={"now": [self._now]} if self._now != now else {})
+        self._now, self._synced = now, len(self.observations)
+        return self._maintained.model
 
     def is_try(self, mask: int, target: Cell) -> str | None:
         """What is unknown about entering `target` holding `mask`: "cell", "door", or None (known)."""
@@ -256,12 +277,12 @@ def moves_of(chain: list[tuple[int, int, int]]) -> list[str]:
 
 
 def learn(hidden: HiddenWorld, *, episodes: int = 50, max_moves: int = 20000,
-          environment: Environment | None = None) -> Learning:
+          environment: Environment | None = None, maintained: bool = False) -> Learning:
     """Run episodes of safe trial in `hidden` (or in `environment`, which holds its truth) until the
     shortest plan is known, nothing is left to try, or the environment contradicts itself."""
     started = time.perf_counter()
     env = environment or Environment(hidden)
-    knowledge = Knowledge(hidden)
+    knowledge = Knowledge(hidden, maintained)
     result = Learning(hidden, observations=knowledge.observations, key_bits=knowledge.bits)
     run = _Run(env, knowledge, result, max_moves)
     for episode in range(1, episodes + 1):
