@@ -130,6 +130,21 @@ def cmd_plan(args) -> int:
     return 0 if result.solvable else 1
 
 
+def cmd_learn(args) -> int:
+    output = _output(args.output)
+    if args.episodes < 1:
+        raise UsageError(f"--episodes is a positive number, got {args.episodes}")
+    result = api.learn(_load(args.files), episodes=args.episodes)
+    data = api.learn_json(result)
+    if output and data["plan"]:
+        api.write(output, json.dumps(data["plan"]["proof"], indent=1, ensure_ascii=False) + "\n")
+    if args.format == "json":
+        api.write(None, json.dumps(data, ensure_ascii=False) + "\n")
+    else:
+        api.write(None, api.learn_text(result))
+    return 0 if data["plan"] else 1
+
+
 def cmd_export(args) -> int:
     api.write(_output(args.output), api.export_coq(api.read_proof(args.proof)))
     return 0
@@ -246,6 +261,17 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--certify", metavar="CERT.json", help="write a certificate that the plan is shortest (or "
                       "that the world is unsolvable) here; with --via, that each segment is")
     plan.set_defaults(handler=cmd_plan)
+
+    learn = sub.add_parser("learn", help="learn a world with hidden dynamics by safe trial (docs/learning.md)",
+                           description="Run episodes in a world whose doors, ? and ! cells are hidden from the "
+                                       "agent: plan with what it knows, try what it does not, never risk a fatal "
+                                       "move. Prints the tries, what each taught and the final plan, whose proof "
+                                       "cites the observations it rests on. Exit 1 if no plan was learned.")
+    learn.add_argument("files", nargs="+", metavar="WORLD.crl")
+    learn.add_argument("--episodes", type=int, default=50, help="the most episodes to run (default 50)")
+    learn.add_argument("--format", choices=["text", "json"], default="text")
+    learn.add_argument("-o", "--output", metavar="proof.json", help="write the final plan's proof here")
+    learn.set_defaults(handler=cmd_learn)
 
     export = sub.add_parser("export", help="a proof file for another proof checker (Coq)",
                             description="Write proof.json as a Coq file: `coqc Proof.v` re-checks it with Coq's "

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import pytest
 
 import crl
+from crl import cli
 from crl.grid.hidden import Environment
 from crl.planning.learn import _door_cell, hidden_of, learn
 from hiddengen import discoverable, hidden_world, truth
@@ -136,3 +140,45 @@ def test_contradiction_is_reported_and_admits_nothing(environment, text):
     assert result.final_proof is None
     heat = [o.subject for o in result.observations if o.kind == "heat"]
     assert len(heat) == len(set(heat))
+
+
+WORLDS = Path(__file__).resolve().parents[1] / "worlds" / "hidden"
+
+
+def test_cli_learn_json_and_proof_file(tmp_path, capsys):
+    proof = tmp_path / "proof.json"
+    assert cli.main(["learn", str(WORLDS / "doors.crl"), "--format", "json", "-o", str(proof)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["fatal_actions"] == 0 and data["plan"] is not None
+    opened = [t for t in data["tries"] if t["success"]]
+    axioms = {(a["pred"], tuple(a["args"])) for a in data["plan"]["proof"]["axioms"]}
+    # Every door the final plan passes rests on the observation of the trial that opened it.
+    for learned in data["learned"]:
+        if learned["fact"]["pred"] == "opens":
+            witness = learned["witness"]
+            assert (witness["fact"]["pred"], tuple(witness["fact"]["args"])) in axioms
+            assert any((t["episode"], t["step"]) == (witness["episode"], witness["step"]) for t in opened)
+    assert cli.main(["check", str(proof)]) == 0
+
+
+def test_cli_learn_exit_codes(capsys):
+    assert cli.main(["learn", str(WORLDS / "unreachable.crl")]) == 1
+    assert "nothing is left to try" in capsys.readouterr().out
+    assert cli.main(["learn", str(WORLDS / "cells.crl"), "--episodes", "0"]) == 2
+    assert "--episodes" in capsys.readouterr().err
+
+
+def test_api_learn_refuses_bad_arguments():
+    with pytest.raises(crl.CrlError):
+        crl.api.learn("worlds/hidden/doors.crl")
+    with pytest.raises(crl.CrlError):
+        crl.api.learn(crl.parse(DOORS), episodes=0)
+
+
+@pytest.mark.parametrize("path", sorted(WORLDS.glob("*.crl")), ids=lambda p: p.stem)
+def test_shipped_hidden_worlds(path):
+    result = crl.api.learn(crl.load(path))
+    assert result.fatal == 0
+    assert (result.final_proof is not None) == (result.successes > 0)
+    if result.final_proof is not None:
+        assert crl.check(result.final_proof.to_json()).valid
