@@ -744,6 +744,25 @@ def learn(program: Program, *, episodes: int = 50):
     return _learn(hidden_of(program), episodes=episodes)
 
 
+def compare_learner(program: Program, *, seeds: int = 5, episodes: int | None = None):
+    """The safe learner, Q-learning over `seeds` and the planner with full knowledge on one hidden world:
+    fatal and invalid actions, tries, moves until the first success and until the optimal plan is known."""
+    from crl.planning.learn import compare as _compare, hidden_of
+
+    if not isinstance(program, Program):
+        raise UsageError(f"compare_learner() needs a world Program, got {type(program).__name__}")
+    for name, value in (("seeds", seeds), ("episodes", 500 if episodes is None else episodes)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise UsageError(f"compare_learner({name}=...) is a positive integer, got {value!r}")
+    return _compare(hidden_of(program), seeds=seeds, episodes=500 if episodes is None else episodes)
+
+
+def learner_table(comparison) -> str:
+    from crl.planning.learn import comparison_table
+
+    return comparison_table(comparison)
+
+
 def learn_text(result) -> str:
     from crl.planning.learn import describe
 
@@ -775,6 +794,7 @@ __all__ = [
     "check_certificate",
     "check_file",
     "compare",
+    "compare_learner",
     "comparison_json",
     "comparison_table",
     "elapsed",
@@ -785,6 +805,7 @@ __all__ = [
     "learn",
     "learn_json",
     "learn_text",
+    "learner_table",
     "load",
     "minigrid",
     "minigrid_compare",

@@ -156,6 +156,14 @@ def cmd_compare(args) -> int:
         return 0
     if not args.files:
         raise UsageError("compare needs a world file or --minigrid ENV_ID")
+    if args.learner:
+        comparison = api.compare_learner(_load(args.files), seeds=args.seeds, episodes=args.episodes)
+        if args.format == "json":
+            api.write(None, json.dumps({"rows": comparison.rows, "seeds": comparison.seeds,
+                                        "episodes": comparison.episodes}, indent=1) + "\n")
+        else:
+            api.write(None, api.learner_table(comparison))
+        return 0
     out = _output(args.out)
     with api.progress_bar(sys.stderr, "q-learning") as bar:
         comparison, written = api.compare(_load(args.files), episodes=args.episodes, seeds=args.seeds,
@@ -294,6 +302,9 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--format", choices=["text", "json"], default="text")
     compare.add_argument("--minigrid", metavar="ENV_ID", help="compare in a MiniGrid env instead (crl[minigrid], "
                          "docs/minigrid.md); Q-learning's episodes default to 300")
+    compare.add_argument("--learner", action="store_true", help="on a hidden world (docs/learning.md): the safe "
+                         "learner against Q-learning and the planner with full knowledge; Q-learning's episodes "
+                         "default to 500")
     compare.add_argument("--env-seed", type=int, default=0, metavar="N", help="the MiniGrid layout's seed (default 0)")
     compare.set_defaults(handler=cmd_compare)
 

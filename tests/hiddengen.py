@@ -57,8 +57,9 @@ def _map(text: str) -> list[str]:
     return lines[1:lines.index("}")]
 
 
-def discoverable(text: str) -> bool:
-    """Whether a safe learner can reach a goal: the closure of what it can enter, from the truth."""
+def discoverable(text: str, known: bool = False) -> bool:
+    """Whether a safe learner can reach a goal: the closure of what it can enter, from the truth.
+    `known`: whether an agent that knows the truth can (it never needs to feel a `!` floor cell safe)."""
     rows = _map(text)
     warmth = "\nwarmth." in text
     at = {(x, y): c for y, row in enumerate(rows) for x, c in enumerate(row)}
@@ -80,7 +81,7 @@ def discoverable(text: str) -> bool:
                     continue
                 if c.isupper() and c not in "SG" and c.lower() not in keys:
                     continue
-                if c == ";" and not any((nxt[0] + ex, nxt[1] + ey) in reached and cool((nxt[0] + ex, nxt[1] + ey))
+                if c == ";" and not known and not any((nxt[0] + ex, nxt[1] + ey) in reached and cool((nxt[0] + ex, nxt[1] + ey))
                                         for ex, ey in STEPS):
                     continue
                 reached.add(nxt)

@@ -182,3 +182,23 @@ def test_shipped_hidden_worlds(path):
     assert (result.final_proof is not None) == (result.successes > 0)
     if result.final_proof is not None:
         assert crl.check(result.final_proof.to_json()).valid
+
+
+@pytest.mark.parametrize("seed", range(0, 160, 10))
+def test_comparison_on_generated_worlds(seed):
+    text = hidden_world(seed)
+    comparison = crl.api.compare_learner(crl.parse(text), seeds=1, episodes=20)
+    learner, _q, planner = comparison.rows
+    assert learner["fatal"] == 0
+    right, used = map(int, learner["precision"].split("/"))
+    assert right == used
+    assert (planner["plan"] is not None) == discoverable(text, known=True)
+    if learner["plan"] is not None:
+        assert learner["plan"] >= planner["plan"]
+
+
+def test_cli_compare_learner(capsys):
+    assert cli.main(["compare", "--learner", str(WORLDS / "lava.crl"), "--seeds", "1", "--episodes", "30",
+                     "--format", "json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    assert [row["agent"] for row in rows][0] == "safe learner" and rows[0]["fatal"] == 0

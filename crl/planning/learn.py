@@ -481,3 +481,92 @@ def to_json(result: Learning) -> dict:
         "moves_to_first_success": result.moves_to_first_success, "moves_to_optimal": result.moves_to_optimal,
         "inconsistency": result.inconsistency, "plan": plan,
     }
+
+
+def agrees_with_truth(result: Learning) -> tuple[int, int]:
+    """Of the observations the final plan's proof rests on, how many the truth bears out, and how many
+    there are: the precision of the learned model on every fact the plan uses."""
+    hidden = result.hidden
+    lava, walls = hidden.lava, hidden.hidden_walls
+    used = [node for node in result.final_proof.nodes if node.clause is None and node.pred.startswith("observed_")] \
+        if result.final_proof is not None else []
+    right = 0
+    for node in used:
+        *_, outcome = node.args
+        if node.pred == "observed_cell":
+            cell = node.args[2:4]
+            right += (outcome == "floor") == (cell not in walls and cell not in lava)
+        elif node.pred == "observed_door":
+            door, mask = node.args[2:4]
+            right += (hidden.door_key(_door_cell(door)) in result.letters(mask)) == (outcome == "open")
+        else:
+            cell = node.args[2:4]
+            right += (outcome == "cool") == all(c not in lava for c in _neighbours(cell))
+    return right, len(used)
+
+
+def truth_text(hidden: HiddenWorld) -> str:
+    """A world file of the truth for the planner with full knowledge: hidden walls drawn as walls, lava
+    as `~` cells that a legend blocks. Made only from map characters the world's map already holds."""
+    rows = [list(row) for row in hidden.truth().drawing]
+    for x, y in hidden.lava:
+        rows[y][x] = "~"
+    return "grid {\n" + "\n".join("".join(row) for row in rows) + "\n}\nlegend \"~\" blocked.\n"
+
+
+@dataclass
+class LearnerComparison:
+    """The safe learner, Q-learning (over seeds) and the planner with full knowledge, on one hidden world."""
+
+    rows: list[dict]
+    seeds: int
+    episodes: int
+
+
+def compare(hidden: HiddenWorld, *, seeds: int = 5, episodes: int = 500) -> LearnerComparison:
+    """Run the three on the same hidden world. Q-learning moves in the truth with lava as cells it cannot
+    enter: each attempt counts as a fatal action (in truth it would end the episode)."""
+    import dataclasses as _dc
+
+    from crl.planning.plan import plan as full_plan
+    from crl.planning.qlearning import QConfig, train
+
+    learner = learn(hidden)
+    right, used = agrees_with_truth(learner)
+    rows = [{"agent": "safe learner", "fatal": learner.fatal, "invalid": learner.failed_tries,
+             "tries": len(learner.tries), "first_success": learner.moves_to_first_success,
+             "optimal_known": learner.moves_to_optimal,
+             "plan": len(learner.final_moves) if learner.final_proof is not None else None,
+             "precision": f"{right}/{used}"}]
+    planned = full_plan(Program.from_text(truth_text(hidden), "<the truth>"))
+    optimum = planned.length if planned.solvable else None
+    world = _dc.replace(hidden.truth(), blocked=hidden.lava)
+    runs = [train(world, QConfig(episodes=episodes, seed=seed), optimal_length=optimum) for seed in range(seeds)]
+
+    def mean(values) -> float | None:
+        values = [v for v in values if v is not None]
+        return round(sum(values) / len(values), 1) if len(values) == len(runs) else None
+
+    fatal = [run.invalid_reasons.get("blocked", 0) for run in runs]
+    rows.append({"agent": f"Q-learning (mean of {seeds} seeds)", "fatal": mean(fatal),
+                 "invalid": mean([run.total_invalid - f for run, f in zip(runs, fatal)]), "tries": None,
+                 "first_success": mean([sum(run.steps[:run.first_goal_episode]) if run.first_goal_episode else None
+                                        for run in runs]),
+                 "optimal_known": mean([sum(run.steps[:run.stable_episode]) if run.stable_episode else None
+                                        for run in runs]),
+                 "plan": mean([run.final_length for run in runs]), "precision": None})
+    rows.append({"agent": "planner, full knowledge", "fatal": 0, "invalid": 0, "tries": 0,
+                 "first_success": optimum, "optimal_known": 0 if planned.solvable else None, "plan": optimum, "precision": None})
+    return LearnerComparison(rows, seeds, episodes)
+
+
+def comparison_table(comparison: LearnerComparison) -> str:
+    heads = ("agent", "fatal", "invalid", "tries", "first_success", "optimal_known", "plan", "precision")
+    titles = ("agent", "fatal actions", "invalid actions", "tries", "moves to first success",
+              "moves until optimal known", "final plan", "learned facts true")
+    cells = [[str(row[h]) if row[h] is not None else "-" for h in heads] for row in comparison.rows]
+    widths = [max(len(t), *(len(c[i]) for c in cells)) for i, t in enumerate(titles)]
+    lines = ["  ".join(t.ljust(w) for t, w in zip(titles, widths))]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(row, widths)) for row in cells]
+    return "\n".join(lines) + f"\n(Q-learning: {comparison.episodes} episodes per seed; '-': not applicable or " \
+                              f"not reached by every seed)\n"
