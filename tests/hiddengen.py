@@ -60,6 +60,35 @@ def _map(text: str) -> list[str]:
 def discoverable(text: str, known: bool = False) -> bool:
     """Whether a safe learner can reach a goal: the closure of what it can enter, from the truth.
     `known`: whether an agent that knows the truth can (it never needs to feel a `!` floor cell safe)."""
+    at, reached = _closure(text, known)
+    return any(at[cell] == "G" for cell in reached)
+
+
+def shortest(text: str) -> int | None:
+    """The fewest moves to a goal over the cells a safe learner can discover, by breadth-first search
+    over (position, keys held) in the truth."""
+    at, cells = _closure(text, False)
+    start = next(cell for cell, c in at.items() if c == "S")
+    frontier, seen, moves = [(start, frozenset())], {(start, frozenset())}, 0
+    while frontier:
+        if any(at[pos] == "G" for pos, _ in frontier):
+            return moves
+        following = []
+        for pos, keys in frontier:
+            for dx, dy in STEPS:
+                nxt = (pos[0] + dx, pos[1] + dy)
+                c = at.get(nxt, "#")
+                if nxt not in cells or (c.isupper() and c not in "SG" and c.lower() not in keys):
+                    continue
+                state = (nxt, keys | {c} if c.islower() else keys)
+                if state not in seen:
+                    seen.add(state)
+                    following.append(state)
+        frontier, moves = following, moves + 1
+    return None
+
+
+def _closure(text: str, known: bool):
     rows = _map(text)
     warmth = "\nwarmth." in text
     at = {(x, y): c for y, row in enumerate(rows) for x, c in enumerate(row)}
@@ -88,7 +117,7 @@ def discoverable(text: str, known: bool = False) -> bool:
                 if c.islower():
                     keys.add(c)
                 changed = True
-    return any(at[cell] == "G" for cell in reached)
+    return at, reached
 
 
 def truth(text: str) -> dict:

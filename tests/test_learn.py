@@ -11,7 +11,7 @@ import crl
 from crl import cli
 from crl.grid.hidden import Environment
 from crl.planning.learn import _door_cell, hidden_of, learn
-from hiddengen import discoverable, hidden_world, truth
+from hiddengen import discoverable, hidden_world, shortest, truth
 
 SEEDS = range(160)
 
@@ -36,7 +36,10 @@ def resolved_unknowns(result) -> int:
 @pytest.mark.parametrize("seed", SEEDS)
 def test_generated_hidden_world(seed):
     text = hidden_world(seed)
-    check_run(text, run(text))
+    result = run(text)
+    check_run(text, result)
+    if result.ended == "optimal":  # the plan it ends with is the shortest it could ever have discovered
+        assert len(result.final_moves) == shortest(text)
 
 
 @pytest.mark.parametrize("seed", range(0, 160, 8))

@@ -196,21 +196,25 @@ class Knowledge:
             if obs.outcome == "cool":
                 self.safe.update(_neighbours(obs.subject))
 
-    def program(self, state: Cell, mask: int, optimistic: bool) -> Program:
+    def program(self, state: Cell, mask: int, optimistic: bool, daring: bool = False) -> Program:
         changes: dict[str, tuple[set, set]] = {"now": ({(*state, mask)}, set())}
         if optimistic:
             changes["optimistic"] = ({()}, set())
+        if daring:
+            changes["daring"] = ({()}, set())
         for obs in self.observations:
             changes.setdefault(obs.pred, (set(), set()))[0].add(obs.args)
         return self.base.with_facts(changes)
 
-    def plan(self, pos: Cell, mask: int, *, optimistic: bool = True, goal: str = "plan_goal") -> Proof | None:
-        """The shortest plan from (pos, mask) to a goal (or to a `probe` cell), as a proof, or None."""
+    def plan(self, pos: Cell, mask: int, *, optimistic: bool = True, goal: str = "plan_goal",
+             daring: bool = False) -> Proof | None:
+        """The shortest plan from (pos, mask) to a goal (or to a `probe` cell), as a proof, or None.
+        `daring`: through untried risky cells too, a bound on what feeling more cells could gain."""
         self.evaluations += 1
-        if self.maintained and optimistic and goal == "plan_goal":
+        if self.maintained and optimistic and goal == "plan_goal" and not daring:
             model = self._update(pos, mask)
         else:
-            model = evaluate(self.program(pos, mask, optimistic), goals=[goal], stop_when=goal)
+            model = evaluate(self.program(pos, mask, optimistic, daring), goals=[goal], stop_when=goal)
         found = sorted(model.facts(goal))
         if not found:
             return None
@@ -315,6 +319,14 @@ class _Run:
             return "inconsistent"
         tried = False  # whether this episode learned anything: if not, its plan was the shortest
         while True:
+            if state.pos in knowledge.hidden.world.goals:  # at the end of a plan: a probe may pass a goal
+                result.successes += 1
+                if result.moves_to_first_success is None:
+                    result.moves_to_first_success = result.moves
+                if not tried:
+                    result.moves_to_optimal = moves_before
+                    return "optimal"
+                return "success"
             mask = knowledge.mask(state.keys)
             proof = knowledge.plan(state.pos, mask)
             if proof is None and knowledge.hidden.warmth:
@@ -323,6 +335,14 @@ class _Run:
             if proof is None:
                 return "stuck"
             chain = path_of(proof)
+            if proof.goal.pred == "plan_goal" and knowledge.hidden.warmth and self.final(chain):
+                # The plan needs no try, but a shorter one might go through risky cells not yet felt
+                # safe: feel them first, or this plan is the one the run ends with.
+                dare = knowledge.plan(state.pos, mask, daring=True)
+                probe = knowledge.plan(state.pos, mask, goal="probe") if dare.height < proof.height else None
+                if probe is not None:
+                    proof, tried = probe, True
+                    chain = path_of(proof)
             for (x, y, m), move in zip(chain, moves_of(chain)):
                 if result.moves >= self.max_moves:
                     return "budget"
@@ -360,17 +380,14 @@ class _Run:
                 proved = self.sense(episode, step, state.pos)
                 if proved is None:
                     return "inconsistent"
-                if state.pos in knowledge.hidden.world.goals:
-                    result.successes += 1
-                    if result.moves_to_first_success is None:
-                        result.moves_to_first_success = result.moves
-                    if not tried:
-                        result.moves_to_optimal = moves_before
-                        return "optimal"
-                    return "success"
                 if unknown is not None or proved:
                     tried = True
                     break  # a successful try, or a risky cell proved safe: plan again with what it taught
+
+    def final(self, chain) -> bool:
+        """Whether a plan needs no try."""
+        return all(self.knowledge.is_try(m, (x + dx, y + dy)) is None
+                   for (x, y, m), move in zip(chain, moves_of(chain)) for dx, dy in [MOVES[move]])
 
     def sense(self, episode: int, step: int, cell: Cell) -> bool | None:
         """Feel the warmth on `cell` and record it the first time. Whether that proved an untried risky
