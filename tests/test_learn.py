@@ -205,3 +205,10 @@ def test_cli_compare_learner(capsys):
                      "--format", "json"]) == 0
     rows = json.loads(capsys.readouterr().out)["rows"]
     assert [row["agent"] for row in rows][0] == "safe learner" and rows[0]["fatal"] == 0
+
+
+def test_learning_document_example_is_true():
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "learning.md").read_text()
+    block = doc.split("$ crl learn worlds/hidden/doors.crl\n", 1)[1].split("```", 1)[0]
+    root = Path(__file__).resolve().parents[1]
+    assert crl.api.learn_text(crl.api.learn(crl.load(root / "worlds" / "hidden" / "doors.crl"))) == block
