@@ -212,3 +212,13 @@ def test_learning_document_example_is_true():
     block = doc.split("$ crl learn worlds/hidden/doors.crl\n", 1)[1].split("```", 1)[0]
     root = Path(__file__).resolve().parents[1]
     assert crl.api.learn_text(crl.api.learn(crl.load(root / "worlds" / "hidden" / "doors.crl"))) == block
+
+
+@pytest.mark.parametrize("text, where", [
+    ("grid {\n#S.G#\n}\nblocked(X, Y) :- wall(X, Y).\n", "inline:4:1"),
+    ("grid {\n#1.G#\n}\n", "inline:2:2"),
+])
+def test_worlds_the_learner_cannot_take_are_refused_at_their_place(text, where):
+    with pytest.raises(crl.CrlError) as caught:
+        crl.api.learn(crl.parse(text))
+    assert caught.value.code == "world_error" and str(caught.value).startswith(where)

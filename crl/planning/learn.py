@@ -32,7 +32,7 @@ from importlib import resources
 
 from crl.engine import evaluate
 from crl.engine.maintain import Maintained
-from crl.errors import Source
+from crl.errors import Source, WorldError
 from crl.grid import MOVES
 from crl.grid.hidden import Environment, HiddenWorld
 from crl.program import Program, build
@@ -418,9 +418,20 @@ class _Run:
 
 def hidden_of(program: Program) -> HiddenWorld:
     """The hidden world of a world program: its map is the truth, its legend says what is hidden."""
+    from crl.grid import dynamics_path
     from crl.planning.plan import world_of
 
-    return HiddenWorld.of(world_of(program), warmth=bool(program.facts.get("warmth")))
+    world = world_of(program)
+    if world.agents:
+        raise WorldError("crl learn takes a world with one agent, `S`; this map has agents 1-9",
+                         world.spans.get(world.start), hint="draw one start `S` (docs/learning.md)")
+    shipped = {dynamics_path(), "crl/grid/dynamics.crl"}
+    own = [rule for rule in program.rules if rule.span is None or rule.span.source.name not in shipped]
+    if own:
+        raise WorldError("a hidden world's own rules are read neither by the learner nor by its environment",
+                         own[0].span, hint="say what is hidden with the legend of "
+                         "docs/learning.md (unknown_floor, unknown_wall, risky_floor, risky_wall, lava)")
+    return HiddenWorld.of(world, warmth=bool(program.facts.get("warmth")))
 
 
 _ENDINGS = {
