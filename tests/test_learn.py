@@ -17,8 +17,10 @@ SEEDS = range(160)
 
 
 def run(text: str, **options):
+    """Learn the world of `text`, with a move budget far above what any of these worlds needs (so that
+    a learner that loops fails fast rather than hangs)."""
     program = crl.parse(text)
-    return learn(hidden_of(program), **options)
+    return learn(hidden_of(program), max_moves=1000, **options)
 
 
 def resolved_unknowns(result) -> int:
