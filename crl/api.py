@@ -762,6 +762,49 @@ def has_agents(program: Program) -> bool:
     return program.world is not None and bool(program.world.agents)
 
 
+def learn(program: Program, *, episodes: int = 50):
+    """Learn a world with hidden dynamics by safe trial (docs/learning.md): the tries, what each taught,
+    and the final plan whose proof cites the observations it rests on."""
+    from crl.planning.learn import hidden_of, learn as _learn
+
+    if not isinstance(program, Program):
+        raise UsageError(f"learn() needs a world Program (from crl.load or crl.parse), got {type(program).__name__}")
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise UsageError(f"learn(episodes=...) is a positive integer, got {episodes!r}")
+    return _learn(hidden_of(program), episodes=episodes)
+
+
+def compare_learner(program: Program, *, seeds: int = 5, episodes: int | None = None):
+    """The safe learner, Q-learning over `seeds` and the planner with full knowledge on one hidden world:
+    fatal and invalid actions, tries, moves until the first success and until the optimal plan is known."""
+    from crl.planning.learn import compare as _compare, hidden_of
+
+    if not isinstance(program, Program):
+        raise UsageError(f"compare_learner() needs a world Program, got {type(program).__name__}")
+    for name, value in (("seeds", seeds), ("episodes", 500 if episodes is None else episodes)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise UsageError(f"compare_learner({name}=...) is a positive integer, got {value!r}")
+    return _compare(hidden_of(program), seeds=seeds, episodes=500 if episodes is None else episodes)
+
+
+def learner_table(comparison) -> str:
+    from crl.planning.learn import comparison_table
+
+    return comparison_table(comparison)
+
+
+def learn_text(result) -> str:
+    from crl.planning.learn import describe
+
+    return describe(result)
+
+
+def learn_json(result) -> dict:
+    from crl.planning.learn import to_json
+
+    return to_json(result)
+
+
 __all__ = [
     "__version__",
     "Answers",
@@ -783,6 +826,7 @@ __all__ = [
     "check_file",
     "check_worlds",
     "compare",
+    "compare_learner",
     "comparison_json",
     "comparison_table",
     "conformant_json",
@@ -792,6 +836,10 @@ __all__ = [
     "explain",
     "export_coq",
     "has_agents",
+    "learn",
+    "learn_json",
+    "learn_text",
+    "learner_table",
     "load",
     "minigrid",
     "minigrid_compare",

@@ -151,6 +151,21 @@ def _plan_worlds(args, program, output, unsupported) -> int:
     return 0 if result.solvable else 1
 
 
+def cmd_learn(args) -> int:
+    output = _output(args.output)
+    if args.episodes < 1:
+        raise UsageError(f"--episodes is a positive number, got {args.episodes}")
+    result = api.learn(_load(args.files), episodes=args.episodes)
+    data = api.learn_json(result)
+    if output and data["plan"]:
+        api.write(output, json.dumps(data["plan"]["proof"], indent=1, ensure_ascii=False) + "\n")
+    if args.format == "json":
+        api.write(None, json.dumps(data, ensure_ascii=False) + "\n")
+    else:
+        api.write(None, api.learn_text(result))
+    return 0 if data["plan"] else 1
+
+
 def cmd_export(args) -> int:
     api.write(_output(args.output), api.export_coq(api.read_proof(args.proof)))
     return 0
@@ -162,6 +177,14 @@ def cmd_compare(args) -> int:
         return 0
     if not args.files:
         raise UsageError("compare needs a world file or --minigrid ENV_ID")
+    if args.learner:
+        comparison = api.compare_learner(_load(args.files), seeds=args.seeds, episodes=args.episodes)
+        if args.format == "json":
+            api.write(None, json.dumps({"rows": comparison.rows, "seeds": comparison.seeds,
+                                        "episodes": comparison.episodes}, indent=1) + "\n")
+        else:
+            api.write(None, api.learner_table(comparison))
+        return 0
     out = _output(args.out)
     with api.progress_bar(sys.stderr, "q-learning") as bar:
         comparison, written = api.compare(_load(args.files), episodes=args.episodes, seeds=args.seeds,
@@ -276,6 +299,17 @@ def build_parser() -> argparse.ArgumentParser:
                       "PRED.csv or PRED.parquet")
     plan.set_defaults(handler=cmd_plan)
 
+    learn = sub.add_parser("learn", help="learn a world with hidden dynamics by safe trial (docs/learning.md)",
+                           description="Run episodes in a world whose doors, ? and ! cells are hidden from the "
+                                       "agent: plan with what it knows, try what it does not, never risk a fatal "
+                                       "move. Prints the tries, what each taught and the final plan, whose proof "
+                                       "cites the observations it rests on. Exit 1 if no plan was learned.")
+    learn.add_argument("files", nargs="+", metavar="WORLD.crl")
+    learn.add_argument("--episodes", type=int, default=50, help="the most episodes to run (default 50)")
+    learn.add_argument("--format", choices=["text", "json"], default="text")
+    learn.add_argument("-o", "--output", metavar="proof.json", help="write the final plan's proof here")
+    learn.set_defaults(handler=cmd_learn)
+
     export = sub.add_parser("export", help="a proof file for another proof checker (Coq)",
                             description="Write proof.json as a Coq file: `coqc Proof.v` re-checks it with Coq's "
                                         "kernel, and its Print Assumptions lists what it assumes.")
@@ -297,6 +331,9 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--format", choices=["text", "json"], default="text")
     compare.add_argument("--minigrid", metavar="ENV_ID", help="compare in a MiniGrid env instead (crl[minigrid], "
                          "docs/minigrid.md); Q-learning's episodes default to 300")
+    compare.add_argument("--learner", action="store_true", help="on a hidden world (docs/learning.md): the safe "
+                         "learner against Q-learning and the planner with full knowledge; Q-learning's episodes "
+                         "default to 500")
     compare.add_argument("--env-seed", type=int, default=0, metavar="N", help="the MiniGrid layout's seed (default 0)")
     compare.set_defaults(handler=cmd_compare)
 
