@@ -76,6 +76,10 @@ def cmd_prove(args) -> int:
         raise UsageError("--certify writes a certificate, and needs -o FILE for it", hint="add -o cert.json")
     if args.certify and ";" in args.goal:
         raise UsageError("--certify certifies one goal, not a chain", hint="give one goal")
+    coq = _output(args.coq)
+    _distinct(output, coq)
+    if coq and args.all:
+        raise UsageError("--coq exports one proof, not every answer's", hint="drop --all, or name one answer")
     program = _load(args.files, args.facts)
     try:
         proved = api.prove(program, args.goal, every=args.all)
@@ -84,6 +88,11 @@ def cmd_prove(args) -> int:
             api.write(output, json.dumps(api.certify_not_derivable(program, args.goal)) + "\n")
             print(f"wrote the certificate to {output}", file=sys.stderr)
         raise
+    if coq:
+        if not isinstance(proved, api.Proved):
+            raise UsageError("--coq exports the proof of one world; a program with possible worlds has one per world",
+                             hint="write the bundle with -o, then export one proof of it")
+        api.write(coq, api.export_coq(proved.to_json()))
     text = proved.render(args.format or ("json" if output else "text"))
     api.write(output, text)
     if output:
@@ -102,11 +111,11 @@ def cmd_check(args) -> int:
 
 
 def cmd_plan(args) -> int:
-    output, svg, certify = _output(args.output), _output(args.svg), _output(args.certify)
-    _distinct(output, svg, certify)
+    output, svg, certify, coq = _output(args.output), _output(args.svg), _output(args.certify), _output(args.coq)
+    _distinct(output, svg, certify, coq)
     program = _load(args.files, args.facts)
     if program.worlds is not None:
-        return _plan_worlds(args, program, output, svg or certify)
+        return _plan_worlds(args, program, output, svg or certify or coq)
     if api.has_agents(program) and (args.via is not None or svg or certify):
         raise UsageError("--via, --svg and --certify are for a world with one agent",
                          hint="a world with agents takes --format, --map and -o")
@@ -120,6 +129,8 @@ def cmd_plan(args) -> int:
             result = shown = api.plan(program)
     if output and result.solvable:
         api.write(output, json.dumps(result.proof.to_json(), indent=1, ensure_ascii=False) + "\n")
+    if coq and result.solvable:
+        api.write(coq, api.export_coq(result.proof.to_json()))
     if svg:
         api.write(svg, api.plan_svg(result))
     if certify and args.via is not None and not result.solvable:
@@ -137,7 +148,7 @@ def cmd_plan(args) -> int:
 
 def _plan_worlds(args, program, output, unsupported) -> int:
     if args.via is not None or unsupported:
-        raise UsageError("--via, --svg and --certify are for a world without uncertainty",
+        raise UsageError("--via, --svg, --certify and --coq are for a world without uncertainty",
                          hint="a world with possible worlds takes --format and -o (docs/worlds.md)")
     with api.elapsed(sys.stderr, "planning"):
         result = api.plan_conformant(program)
@@ -263,6 +274,8 @@ def build_parser() -> argparse.ArgumentParser:
     prove.add_argument("--format", choices=["text", "json", "dot"], default=None)
     prove.add_argument("--all", action="store_true", help="prove every answer of GOAL (as JSON: a bundle of "
                        "proofs, which crl check reads)")
+    prove.add_argument("--coq", metavar="FILE.v", help="also write the proof as a Coq file that coqc checks "
+                       "(docs/proof-format.md, Coq)")
     prove.add_argument("--certify", action="store_true", help="when GOAL is not derivable, write a certificate of "
                        "that to -o FILE (docs/proof-format.md, Certificates)")
     prove.add_argument("--facts", metavar="DIR", help="also read the facts of each predicate from DIR/PRED.tsv, "
@@ -293,6 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--map", action=argparse.BooleanOptionalAction, default=None,
                       help=f"print the map with the path (default: only if at most {api.LARGE_MAP} cells "
                            f"wide and tall)")
+    plan.add_argument("--coq", metavar="FILE.v", help="also write the plan's proof as a Coq file that coqc checks")
     plan.add_argument("--certify", metavar="CERT.json", help="write a certificate that the plan is shortest (or "
                       "that the world is unsolvable) here; with --via, that each segment is")
     plan.add_argument("--facts", metavar="DIR", help="also read the facts of each predicate from DIR/PRED.tsv, "

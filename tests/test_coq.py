@@ -132,3 +132,18 @@ def test_the_paper_plan_is_accepted_by_coqc_without_axioms(tmp_path):
     plan = crl.plan(crl.load(Path(__file__).resolve().parents[1] / "worlds" / "paper.crl"))
     result = coqc(export_coq(plan.proof.to_json()), tmp_path)
     assert result.returncode == 0 and "Closed under the global context" in result.stdout, result.stderr
+
+
+def test_prove_and_plan_write_coq_files_that_coqc_accepts(tmp_path, capsys):
+    from crl import cli
+
+    root = Path(__file__).resolve().parents[1]
+    assert cli.main(["prove", "path(a, d)", str(root / "examples" / "graph.crl"), "--coq", str(tmp_path / "Path.v")]) == 0
+    assert cli.main(["plan", str(root / "worlds" / "paper.crl"), "--coq", str(tmp_path / "Paper.v")]) == 0
+    capsys.readouterr()
+    for name in ("Path", "Paper"):
+        done = subprocess.run(["coqc", "-noglob", f"{name}.v"], capture_output=True, text=True, cwd=tmp_path,
+                              timeout=300)
+        assert done.returncode == 0 and "Closed under the global context" in done.stdout, done.stdout + done.stderr
+    assert cli.main(["prove", "path(a, X)", str(root / "examples" / "graph.crl"), "--all", "--coq",
+                     str(tmp_path / "All.v")]) == 2
