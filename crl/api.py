@@ -383,7 +383,7 @@ def _answers_csv(answers: Answers, rows: dict, out, count: bool) -> None:
         writer.writerows([p, *row] for row in facts)
 
 
-BUNDLE_FORMAT = "crl-proof-bundle"
+BUNDLE_FORMAT = _checker.BUNDLE
 
 
 @dataclasses.dataclass
@@ -622,12 +622,10 @@ def check_file(path: str | Path, program: Program | None = None) -> list:
     data = read_proof(path)
     proofs = [data]
     if data.get("format") == BUNDLE_FORMAT:
-        proofs = data.get("proofs")
-        if data.get("version") != 1 or not isinstance(proofs, list) or not proofs:
-            raise ProofFormatError(f'{path}: a {BUNDLE_FORMAT} needs "version": 1 and a non-empty list "proofs"')
-        for i, proof in enumerate(proofs):
-            if not isinstance(proof, dict):
-                raise ProofFormatError(f"{path}: proofs[{i}]: expected a JSON object, a crl-proof")
+        try:
+            proofs = _checker.bundle_proofs(data)
+        except ProofFormatError as err:
+            raise ProofFormatError(f"{path}: {err}") from None
     if program is not None and program.worlds is not None and data.get("kind") in ("worlds", "conformant"):
         return check_worlds(data, program)
     try:

@@ -26,9 +26,9 @@ import os
 
 from crl.checker.certificate import CertificateResult, check_certificate, is_certificate, read_certificate
 from crl.checker.kernel import Result, check_proof
-from crl.checker.schema import FORMAT, VERSION, ProofFormatError, parse_json, program_digest, read
+from crl.checker.schema import BUNDLE, FORMAT, VERSION, ProofFormatError, bundle_proofs, parse_json, program_digest, read
 
-__all__ = ["FORMAT", "VERSION", "CertificateResult", "ProofFormatError", "Result", "check", "check_file",
+__all__ = ["BUNDLE", "FORMAT", "VERSION", "bundle_proofs", "CertificateResult", "ProofFormatError", "Result", "check", "check_file",
            "program_digest"]
 
 

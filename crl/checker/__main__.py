@@ -12,10 +12,9 @@ import os
 import sys
 
 from crl.checker import ProofFormatError, Result, check
-from crl.checker.schema import parse_json
+from crl.checker.schema import BUNDLE, bundle_proofs, parse_json
 
 USAGE = "usage: python -m crl.checker PROOF.json"
-BUNDLE = "crl-proof-bundle"
 
 
 def verdicts(path: str) -> list[Result]:
@@ -27,13 +26,7 @@ def verdicts(path: str) -> list[Result]:
         data = parse_json(raw)
         if not isinstance(data, dict) or data.get("format") != BUNDLE:
             return [check(data if isinstance(data, dict) else raw)]  # the checker names what is wrong
-        proofs = data.get("proofs")
-        if data.get("version") != 1 or not isinstance(proofs, list) or not proofs:
-            raise ProofFormatError(f'a {BUNDLE} needs "version": 1 and a non-empty list "proofs"')
-        for i, proof in enumerate(proofs):
-            if not isinstance(proof, dict):
-                raise ProofFormatError(f"proofs[{i}]: expected a JSON object, a crl-proof")
-        return [check(proof) for proof in proofs]
+        return [check(proof) for proof in bundle_proofs(data)]
     except (OSError, ValueError) as err:  # ProofFormatError is a ValueError
         reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
         prefix = "cannot read: " if isinstance(err, OSError) else ""

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 FORMAT = "crl-proof"
 VERSION = 1
+BUNDLE = "crl-proof-bundle"
 SUPPORTED = f'this checker reads format "{FORMAT}" version {VERSION}'
 MAX_DEPTH = 100
 # Python's default limit for int <-> str conversion: an integer this large cannot be read from or written to JSON.
@@ -410,3 +411,14 @@ def _describe(value) -> str:
     if isinstance(value, list):
         return "a list"
     return f"a Python {type(value).__name__}"
+
+
+def bundle_proofs(data: dict) -> list:
+    """The proofs of a `crl-proof-bundle` document (docs/proof-format.md, Bundles), each still to be checked."""
+    proofs = data.get("proofs")
+    if data.get("version") != 1 or not isinstance(proofs, list) or not proofs:
+        raise ProofFormatError(f'a {BUNDLE} needs "version": 1 and a non-empty list "proofs"')
+    for i, proof in enumerate(proofs):
+        if not isinstance(proof, dict):
+            raise ProofFormatError(f"proofs[{i}]: expected a JSON object, a crl-proof")
+    return proofs
