@@ -27,7 +27,7 @@ from crl import checker as _checker
 from crl.engine import Model as _EngineModel
 from crl.engine import evaluate as _evaluate
 from crl.checker import ProofFormatError
-from crl.errors import CrlError, ProgramError, UsageError
+from crl.errors import CrlError, ProgramError, UsageError, plural
 from crl.output import write, writing
 from crl.program import Program
 from crl.program.query import check_atom, parse_query
@@ -222,8 +222,8 @@ def show(stage: str, paths, *, code: bool = False) -> str:
         for clause in program.rules:
             lines.append(f"r{clause.id}: {clause}    % {clause.where}")
         facts = sum(len(rows) for rows in program.facts.values())
-        lines.append(f"% {_count(len(program.rules), 'rule')}, {_count(facts, 'input fact')} in "
-                     f"{_count(len(program.facts), 'relation')}")
+        lines.append(f"% {plural(len(program.rules), 'rule')}, {plural(facts, 'input fact')} in "
+                     f"{plural(len(program.facts), 'relation')}")
     elif stage == "strata":
         derived = program.derived()
         inputs = sorted(p for p in program.arities if p not in derived)
@@ -263,10 +263,6 @@ def _joins(program: Program, code: bool) -> list[str]:
                                                program.derived())
                     lines.extend("      " + line for line in compiled.source.splitlines())
     return lines
-
-
-def _count(number: int, noun: str) -> str:
-    return f"{number} {noun}{'s' * (number != 1)}"
 
 
 @dataclasses.dataclass
@@ -313,9 +309,9 @@ def _answers_text(answers: Answers, rows: dict, out, count: bool) -> None:
 
     if count:
         for q, found in answers.queries:
-            out.write(f"{q}  {_count(len(found), 'answer')}\n")
+            out.write(f"{q}  {plural(len(found), 'answer')}\n")
         for p, number in rows.items():
-            out.write(f"{p}/{answers.model.program.arities[p][0]}: {_count(number, 'fact')}\n")
+            out.write(f"{p}/{answers.model.program.arities[p][0]}: {plural(number, 'fact')}\n")
         return
     for q, found in answers.queries:
         lines = [str(q)]
@@ -323,11 +319,11 @@ def _answers_text(answers: Answers, rows: dict, out, count: bool) -> None:
             lines.append("true" if found else "false")
         else:
             lines += [", ".join(f"{v} = {format_value(x)}" for v, x in zip(q.variables, row)) for row in found]
-            lines.append(f"({_count(len(found), 'answer')})")
+            lines.append(f"({plural(len(found), 'answer')})")
         out.write("\n".join(lines) + "\n\n")
     fmt = formatter()
     for p, facts in rows.items():
-        out.write(f"% {p}: {_count(len(facts), 'fact')}\n")
+        out.write(f"% {p}: {plural(len(facts), 'fact')}\n")
         _write_facts(out, p, facts, fmt)
 
 
@@ -419,8 +415,8 @@ class Proved:
         if self.chain is not None:
             return self.chain.to_text().split("\n\n")[0]
         first = self.proofs[0]
-        more = f" (+{_count(len(self.proofs) - 1, 'more answer')})" if len(self.proofs) > 1 else ""
-        return f"proved {first.goal.fact}: {_count(first.steps, 'step')}, {_count(first.axioms, 'axiom')}{more}"
+        more = f" (+{plural(len(self.proofs) - 1, 'more answer')})" if len(self.proofs) > 1 else ""
+        return f"proved {first.goal.fact}: {plural(first.steps, 'step')}, {plural(first.axioms, 'axiom')}{more}"
 
 
 def prove(program: Program, goals: str, *, every: bool = False) -> Proved:
@@ -736,14 +732,14 @@ def certify_plan_via(program: Program, subgoals: str, result=None) -> dict:
     """A certificate (kind "segments") that the plan through `subgoals` (as `crl plan --via` takes them) is
     shortest segment by segment, each from where the previous one ended; `result` is its `plan_via` result, or
     planned now. Raises `UsageError` when the world has no plan through them."""
-    from crl.planning.chain import _condition, parse_subgoals, plan_via
+    from crl.planning.chain import condition, parse_subgoals, plan_via
     from crl.proof.certify import segments
 
     atoms = parse_subgoals(subgoals)
     result = plan_via(program, atoms) if result is None else result
     if not result.plan.solvable:
         raise UsageError(f"no plan through the subgoals to certify: {result.plan.explanation}")
-    conditions = [", ".join(map(str, _condition(atom, program))) for atom in atoms] + ["goal(X, Y)"]
+    conditions = [", ".join(map(str, condition(atom, program))) for atom in atoms] + ["goal(X, Y)"]
     return segments(program, conditions, [segment.end for segment in result.segments])
 
 
@@ -964,12 +960,12 @@ def conformant_text(result) -> str:
     """What `crl plan` prints for a world with possible worlds."""
     if not result.solvable:
         return result.explanation + "\n"
-    lines = [f"conformant plan: {_count(result.length, 'move')} valid in every one of {len(result.choices)} "
+    lines = [f"conformant plan: {plural(result.length, 'move')} valid in every one of {len(result.choices)} "
              f"possible worlds ({result.beliefs} belief states, {result.seconds:.2f} s)",
              " ".join(result.moves) or "(no move)"]
     for i, (choices, replay) in enumerate(zip(result.choices, result.replays)):
         lines.append(f"world {i + 1} ({_named(choices)}): goal at {replay.final_pos} after "
-                     f"{_count(replay.moves_used, 'move')}, {_count(len(replay.invalid), 'invalid action')}")
+                     f"{plural(replay.moves_used, 'move')}, {plural(len(replay.invalid), 'invalid action')}")
     return "\n".join(lines) + "\n"
 
 

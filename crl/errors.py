@@ -146,3 +146,12 @@ class InternalError(CrlError):
 
     code = "internal_error"
     exit_code = 3
+
+
+def plural(number: int, noun: str) -> str:
+    """A number and its noun, in the plural unless it is one: the wording of every message crl prints.
+
+    >>> plural(1, "step"), plural(3, "step")
+    ('1 step', '3 steps')
+    """
+    return f"{number} {noun}{'s' * (number != 1)}"

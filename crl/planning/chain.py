@@ -27,7 +27,7 @@ import dataclasses
 from dataclasses import dataclass
 
 from crl.engine import evaluate
-from crl.errors import UsageError
+from crl.errors import UsageError, plural
 from crl.program import Program
 from crl.program.clauses import Clause, lower_rule
 from crl.program.query import parse_query
@@ -60,14 +60,14 @@ class ViaPlan:
         for i, seg in enumerate(self.segments, start=1):
             steps = "no step: the agent is already there" if seg.length == 0 else \
                 f"step {start + 1}" if seg.length == 1 else f"steps {start + 1}-{start + seg.length}"
-            lines.append(f"segment {i}: {seg.subgoal}: {steps} ({_count(seg.length, 'move')}), lemma [{seg.lemma}]")
+            lines.append(f"segment {i}: {seg.subgoal}: {steps} ({plural(seg.length, 'move')}), lemma [{seg.lemma}]")
             start += seg.length
         extra = "" if self.optimum is None else (
             f", the unconstrained optimum is {self.optimum}" +
             (f" (+{self.plan.length - self.optimum} for the subgoals)" if self.plan.length > self.optimum else
              " (the subgoals cost nothing)"))
         count = len(self.segments) - 1
-        lines.append(f"total: {_count(self.plan.length, 'move')} through {count} subgoal{'s' * (count != 1)}{extra}")
+        lines.append(f"total: {plural(self.plan.length, 'move')} through {count} subgoal{'s' * (count != 1)}{extra}")
         return "\n".join(lines) + "\n"
 
 
@@ -87,7 +87,7 @@ def parse_subgoals(text: str) -> list[n.Atom]:
     return atoms
 
 
-def _condition(atom: n.Atom, program: Program) -> tuple[n.Literal, ...]:
+def condition(atom: n.Atom, program: Program) -> tuple[n.Literal, ...]:
     X, Y, M, B = n.Var("X"), n.Var("Y"), n.Var("M"), n.Var("B")
     if atom.pred == "has_key":
         letter = atom.args[0].value
@@ -119,7 +119,7 @@ def _segmented(program: Program, subgoals: list[n.Atom]) -> Program:
     X, Y, M = n.Var("X"), n.Var("Y"), n.Var("M")
     for i, atom in enumerate(subgoals, start=1):
         name = f"subgoal_{i}"
-        cond = _condition(atom, program)
+        cond = condition(atom, program)
         lemma = n.Rule(n.Atom(name, (X, Y, M)), (n.Atom("at", (n.Const(i - 1), X, Y, M)),) + cond,
                        None, f"{name}(X, Y, M) :- at({i - 1}, X, Y, M), {', '.join(map(str, cond))}.  % {atom}")
         rules.append(lower_rule(lemma, len(rules)))
@@ -140,10 +140,6 @@ def _segmented(program: Program, subgoals: list[n.Atom]) -> Program:
     facts = {pred: rows for pred, rows in program.facts.items() if pred != "at"}
     facts["chosen"] = set()
     return Program(rules, facts, [], arities, program.world, program.source)
-
-
-def _count(number: int, noun: str) -> str:
-    return f"{number} {noun}{'s' * (number != 1)}"
 
 
 def plan_via(program: Program, subgoals: list[n.Atom] | str) -> ViaPlan:

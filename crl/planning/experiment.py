@@ -25,7 +25,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol, TextIO
 
-from crl.errors import UsageError, WorldError
+from crl.errors import UsageError, WorldError, plural
 from crl.grid import MOVES, Simulator
 from crl.planning.qlearning import QConfig, QResult, train
 
@@ -271,10 +271,6 @@ def _yes(flag: bool) -> str:
     return "yes" if flag else "no"
 
 
-def _count(number: int, noun: str) -> str:
-    return f"{number} {noun}{'s' * (number != 1)}"
-
-
 def table_rows(data: dict) -> list[tuple[str, str, str]]:
     """The table's rows (measure, planner, Q-learning), built from `to_json` output only."""
     plan, learn, optimum = data["planner"], data["qlearning"], data["optimum"]
@@ -283,14 +279,14 @@ def table_rows(data: dict) -> list[tuple[str, str, str]]:
     planner_length = f"{plan['plan_length']} / {optimum}"
     if not plan["reached_goal"]:
         planner_length += " (goal not reached)"
-    learned_length = f"{_cell(final)} / {optimum}; optimal in {final['optimal_seeds']} of {_count(runs, 'seed')}"
+    learned_length = f"{_cell(final)} / {optimum}; optimal in {final['optimal_seeds']} of {plural(runs, 'seed')}"
     if final["failed_seeds"]:
         learned_length += f", no goal in {final['failed_seeds']}"
     return [
         ("invalid actions", _number(plan["invalid_actions"]), _cell(learn["invalid_actions"])),
         ("  of which into locked doors", _number(plan["locked_door_attempts"]), _cell(learn["locked_door_attempts"])),
         ("episodes until stable policy", _number(plan["episodes_until_stable"]),
-         f"{_cell(stable)}; never stable in {stable['never']} of {_count(runs, 'seed')}"),
+         f"{_cell(stable)}; never stable in {stable['never']} of {plural(runs, 'seed')}"),
         ("final plan length / optimum", planner_length, learned_length),
         ("moves made in the world", _number(plan["moves_made"]), _cell(learn["moves_made"])),
         ("wall time (s)", _number(plan["seconds"]), _cell(learn["seconds"])),
@@ -303,14 +299,14 @@ def render_table(comparison: Comparison) -> str:
     data = to_json(comparison)
     runs = len(data["seeds"])
     header = ("measure", "constructive planner",
-              f"Q-learning ({_count(runs, 'seed')} x {_count(data['qlearning']['episodes'], 'episode')})")
+              f"Q-learning ({plural(runs, 'seed')} x {plural(data['qlearning']['episodes'], 'episode')})")
     rows = [header] + table_rows(data)
     widths = [max(len(row[i]) for row in rows) for i in range(3)]
 
     def line(cells):
         return "| " + " | ".join(cell.ljust(width) for cell, width in zip(cells, widths)) + " |"
 
-    title = f"world {data['world'] or '(unnamed)'}: optimum {_count(data['optimum'], 'move')} (breadth-first search)"
+    title = f"world {data['world'] or '(unnamed)'}: optimum {plural(data['optimum'], 'move')} (breadth-first search)"
     rule = "|" + "|".join("-" * (width + 2) for width in widths) + "|"
     return "\n".join([title, "", line(header), rule] + [line(row) for row in rows[1:]]) + "\n"
 

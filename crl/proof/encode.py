@@ -19,7 +19,7 @@ import hashlib
 import json
 import weakref
 
-from crl.errors import EvaluationError
+from crl.errors import EvaluationError, plural
 from crl.program import Program
 from crl.program.arith import INT_LIMIT, MAX_DIGITS
 from crl.program.clauses import Clause
@@ -150,10 +150,6 @@ def _carried(node) -> None:
                                   hint="keep intermediate values small, e.g. reduce them with mod before they grow")
 
 
-def _count(number: int, noun: str) -> str:
-    return f"{number} {noun}{'s' * (number != 1)}"
-
-
 def _subst_text(node) -> str:
     return ", ".join(f"{name} = {n.format_value(value)}" for name, value in node.subst
                      if not (name.startswith("_") and name[1:].isdigit()))
@@ -163,7 +159,7 @@ def proof_text(proof) -> str:
     """An indented derivation, goal first; a subproof shown once, then referred to by its number."""
     shown: set[int] = set()
     heights = proof.heights()
-    lines = [f"proof of {proof.goal.fact}: {_count(proof.steps, 'step')}, {_count(proof.axioms, 'axiom')}, "
+    lines = [f"proof of {proof.goal.fact}: {plural(proof.steps, 'step')}, {plural(proof.axioms, 'axiom')}, "
              f"height {heights[-1]}"]
     stack: list[tuple[int, int]] = [(len(proof.nodes) - 1, 0)]
     while stack:

@@ -6,6 +6,7 @@ Owns: `summarize(proof)` and `summarize_json(data)` (the same for a proof file),
 
 from __future__ import annotations
 
+from crl.errors import plural
 from crl.proof.extract import Node, Proof
 
 
@@ -52,8 +53,4 @@ def summarize(proof) -> str:
             parts.append(f"{first.pred} x{len(run)} ({first.fact} .. {last.fact})")
     if leaves:
         parts.append("axioms " + ", ".join(leaves))
-    return "  <-  ".join(parts) + f"\n{_count(proof.axioms, 'axiom')}, {_count(proof.steps, 'step')}, height {heights[-1]}\n"
-
-
-def _count(number: int, noun: str) -> str:
-    return f"{number} {noun}{'s' * (number != 1)}"
+    return "  <-  ".join(parts) + f"\n{plural(proof.axioms, 'axiom')}, {plural(proof.steps, 'step')}, height {heights[-1]}\n"
