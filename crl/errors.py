@@ -59,7 +59,9 @@ class Span:
         start = max(0, min(self.col - 1 - window // 2, len(text) - window))
         shown = text[start:start + window]
         left, right = ("..." if start > 0 else ""), ("..." if start + window < len(text) else "")
-        marker = " " * (len(left) + self.col - 1 - start) + "^" * min(width, window - (self.col - 1 - start))
+        before = shown[:self.col - 1 - start]
+        pad = " " * len(left) + "".join("\t" if c == "\t" else " " for c in before)
+        marker = pad + "^" * min(width, window - (self.col - 1 - start))
         return f"    {left}{shown}{right}\n    {marker}"
 
     def to_json(self) -> dict:

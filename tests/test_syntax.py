@@ -268,3 +268,13 @@ def test_a_brace_inside_a_map_row_is_reported_at_the_brace():
     with pytest.raises(crl.CrlError) as info:  # a closing brace on its own line is not taken for one in a row
         crl.parse("grid {\n#S.G#\n}\np(a) q.\n")
     assert "unexpected 'q'" in info.value.message
+
+
+def test_caret_lines_up_under_a_tab_indented_error():
+    """The marker copies the line's tabs, so the caret sits under the offending token in a terminal."""
+    from crl.errors import Source, Span
+    source = Source("t.crl", "\tp(X) :- q(Y).\n")
+    span = Span(source, 1, 12, 1, 13)  # the Y
+    shown, marker = span.excerpt().split("\n")
+    assert marker.index("^") == shown.index("Y")
+    assert marker.expandtabs(8).index("^") == shown.expandtabs(8).index("Y")
