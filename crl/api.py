@@ -624,6 +624,8 @@ def check_file(path: str | Path, program: Program | None = None) -> list:
             raise ProofFormatError(f"{path}: {err}") from None
     if program is not None and program.worlds is not None and data.get("kind") in ("worlds", "conformant"):
         return check_worlds(data, program)
+    if program is not None and data.get("kind") == "contingent":
+        return check_contingent(data, program)
     try:
         return [(check_certificate if _checker.certificate.is_certificate(proof) else check)(proof, program)
                 for proof in proofs]
@@ -818,12 +820,16 @@ __all__ = [
     "check",
     "check_certificate",
     "check_file",
+    "check_contingent",
     "check_worlds",
     "compare",
     "compare_learner",
     "comparison_json",
     "comparison_table",
     "conformant_json",
+    "contingent_json",
+    "contingent_svg",
+    "contingent_text",
     "conformant_text",
     "elapsed",
     "evaluate",
@@ -842,6 +848,7 @@ __all__ = [
     "plan",
     "plan_agents",
     "plan_conformant",
+    "plan_contingent",
     "plan_json",
     "plan_svg",
     "plan_text",
@@ -1002,4 +1009,90 @@ def check_worlds(data: dict, program: Program) -> list:
     if data.get("kind") == "conformant" and missing:
         results.append(dataclasses.replace(results[0], valid=False, message=f"invalid: world {missing[0] + 1} "
                                            f"({_named(program.worlds.choices(missing[0]))}) has no proof"))
+    return results
+
+
+def plan_contingent(program: Program):
+    """A policy tree that branches on what the agent observes, minimising the worst-case number of moves to a
+    goal in every possible world, with a proof per world along its branch (docs/worlds.md, Contingent plans);
+    `.solvable`, `.depth`, `.tree`, `.proofs`."""
+    from crl.planning.contingent import plan_contingent as _plan
+
+    if not isinstance(program, Program):
+        raise UsageError(f"plan_contingent() needs a world Program (from crl.load or crl.parse), got "
+                         f"{type(program).__name__}", hint="load the world first: crl.plan_contingent(crl.load(path))")
+    return _plan(program)
+
+
+def contingent_json(result) -> dict:
+    """A contingent plan as a `crl-proof-bundle`: the policy tree, and per world its choices, leaf and proof."""
+    from crl.planning.contingent import tree_json
+
+    if not result.solvable:
+        return {"solvable": False, "explanation": result.explanation}
+    worlds = [{"world": i + 1, "choices": c, "leaf": result.leaf_of[i], "proof": i}
+              for i, c in enumerate(result.choices)]
+    return {"format": BUNDLE_FORMAT, "version": 1, "kind": "contingent", "depth": result.depth,
+            "sense_arity": result.sense_arity, "tree": [tree_json(node) for node in result.tree],
+            "worlds": worlds, "proofs": [p.to_json() for p in result.proofs]}
+
+
+def contingent_text(result) -> str:
+    """What `crl plan --sense` prints: the worst case, the tree, and per world the simulator's run."""
+    from crl.planning.contingent import tree_text
+
+    if not result.solvable:
+        return result.explanation + "\n"
+    lines = [f"contingent plan: at most {plural(result.depth, 'move')} in every one of {len(result.choices)} "
+             f"possible worlds, {len(result.leaves)} {'leaf' if len(result.leaves) == 1 else 'leaves'} ({result.beliefs} belief states, "
+             f"{result.seconds:.2f} s)", tree_text(result).rstrip()]
+    for i, (choices, (made, invalid, _)) in enumerate(zip(result.choices, result.replays)):
+        if i < 16:
+            lines.append(f"world {i + 1} ({_named(choices)}): goal after {plural(len(made), 'move')}, "
+                         f"{plural(len(invalid), 'invalid action')}")
+    if len(result.choices) > 16:
+        lines.append(f"... and {len(result.choices) - 16} more worlds, each on a goal with 0 invalid actions")
+    return "\n".join(lines) + "\n"
+
+
+def contingent_svg(result) -> str:
+    """The policy tree's branches as an SVG picture."""
+    from crl.planning.contingent import tree_svg
+
+    return tree_svg(result)
+
+
+def check_contingent(data: dict, program: Program) -> list:
+    """Check a contingent bundle against its program: the checker's reading of the tree (each world's proof
+    follows its leaf's branch), then each proof against its own world's program following that branch."""
+    from crl.planning.contingent import Leaf, branch_base, branch_program
+
+    if program.worlds is None:
+        raise UsageError(f"{program.source} has no uncertain input, and the bundle is of possible worlds")
+    from crl.planning.contingent import sense_arity
+
+    proofs = _checker.bundle_proofs(data)
+    arity = sense_arity(program.worlds.first)
+    branches = {}
+
+    def walk(nodes, moves, sees):
+        for node in nodes:
+            seen = sees + [tuple(tuple(row) for row in node["sees"])]
+            if node["goal"]:
+                for w in node["worlds"]:
+                    branches[w] = Leaf(moves, seen, [])
+            else:
+                walk(node["then"], moves + [node["move"]], seen)
+
+    walk(data["tree"], [], [])
+    missing = [i for i in range(len(program.worlds)) if i + 1 not in branches]
+    if missing or len(branches) != len(program.worlds):
+        raise ProofFormatError(f"the tree has no branch for world {missing[0] + 1 if missing else len(branches)} "
+                               f"of {len(program.worlds)}")
+    base = branch_base(program.worlds.first, arity)
+    results = []
+    for entry in data["worlds"]:
+        world = entry["world"]
+        mine = program.worlds.program(world - 1, base=branch_program(base, branches[world]))
+        results.append(check(proofs[entry["proof"]], mine))
     return results

@@ -114,6 +114,8 @@ def cmd_plan(args) -> int:
     output, svg, certify, coq = _output(args.output), _output(args.svg), _output(args.certify), _output(args.coq)
     _distinct(output, svg, certify, coq)
     program = _load(args.files, args.facts)
+    if args.sense:
+        return _plan_sensing(args, program, output, svg, certify or coq)
     if program.worlds is not None:
         return _plan_worlds(args, program, output, svg or certify or coq)
     if api.has_agents(program) and (args.via is not None or svg or certify):
@@ -159,6 +161,24 @@ def _plan_worlds(args, program, output, unsupported) -> int:
         api.write(None, json.dumps(data | {"explanation": result.explanation}, ensure_ascii=False) + "\n")
     else:
         api.write(None, api.conformant_text(result))
+    return 0 if result.solvable else 1
+
+
+def _plan_sensing(args, program, output, svg, unsupported) -> int:
+    if args.via is not None or unsupported or program.worlds is None:
+        raise UsageError("--sense plans a policy for a world with possible worlds, without --via, --certify or --coq",
+                         hint="give a world with one_of { ... } or an uncertain legend entry (docs/worlds.md)")
+    with api.elapsed(sys.stderr, "planning"):
+        result = api.plan_contingent(program)
+    data = api.contingent_json(result)
+    if output and result.solvable:
+        api.write(output, json.dumps(data, indent=1, ensure_ascii=False) + "\n")
+    if svg and result.solvable:
+        api.write(svg, api.contingent_svg(result))
+    if args.format == "json":
+        api.write(None, json.dumps(data, ensure_ascii=False) + "\n")
+    else:
+        api.write(None, api.contingent_text(result))
     return 0 if result.solvable else 1
 
 
@@ -306,6 +326,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--map", action=argparse.BooleanOptionalAction, default=None,
                       help=f"print the map with the path (default: only if at most {api.LARGE_MAP} cells "
                            f"wide and tall)")
+    plan.add_argument("--sense", action="store_true", help="a world with possible worlds: a policy tree that "
+                      "branches on what the agent observes next to it (docs/worlds.md, Contingent plans)")
     plan.add_argument("--coq", metavar="FILE.v", help="also write the plan's proof as a Coq file that coqc checks")
     plan.add_argument("--certify", metavar="CERT.json", help="write a certificate that the plan is shortest (or "
                       "that the world is unsolvable) here; with --via, that each segment is")

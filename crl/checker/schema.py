@@ -421,4 +421,69 @@ def bundle_proofs(data: dict) -> list:
     for i, proof in enumerate(proofs):
         if not isinstance(proof, dict):
             raise ProofFormatError(f"proofs[{i}]: expected a JSON object, a crl-proof")
+    if data.get("kind") == "contingent":
+        _contingent(data, proofs)
     return proofs
+
+
+MOVES = ("up", "down", "left", "right")
+
+
+def _contingent(data: dict, proofs: list) -> None:
+    """A contingent plan's tree is a policy, and each world's proof follows the branch of its leaf: the proof's
+    complete `follow_move` and `follow_sees` are the branch's moves and observations, its `follow_length` the
+    branch's length (docs/proof-format.md, Contingent plans)."""
+    branches: dict = {}   # world -> (moves, observation rows)
+
+    def walk(nodes, path, moves, rows, parent):
+        if not isinstance(nodes, list) or not nodes:
+            raise ProofFormatError(f"{path}: expected a non-empty list of nodes")
+        labels, worlds = set(), []
+        for i, node in enumerate(nodes):
+            at = f"{path}[{i}]"
+            if not isinstance(node, dict) or not isinstance(node.get("sees"), list) \
+                    or not all(isinstance(row, list) for row in node["sees"]) or type(node.get("goal")) is not bool \
+                    or not isinstance(node.get("worlds"), list) or not node["worlds"] \
+                    or not all(type(w) is int for w in node["worlds"]):
+                raise ProofFormatError(f'{at}: a node has lists "sees" (of lists) and "worlds" (of integers), "goal"')
+            label = json.dumps([node["sees"], node["goal"]], sort_keys=True)
+            if label in labels:
+                raise ProofFormatError(f"{at}: two branches observe the same: the policy would not know which to take")
+            labels.add(label)
+            worlds += node["worlds"]
+            seen = rows | {json.dumps([len(moves), *row]) for row in node["sees"]}
+            if node["goal"]:
+                for w in node["worlds"]:
+                    if w in branches:
+                        raise ProofFormatError(f"{at}: world {w} is in two leaves")
+                    branches[w] = (moves, seen)
+            else:
+                if node.get("move") not in MOVES:
+                    raise ProofFormatError(f'{at}.move: expected one of {", ".join(MOVES)}')
+                walk(node.get("then"), f"{at}.then", moves + [node["move"]], seen, node["worlds"])
+        if parent is not None and sorted(worlds) != sorted(parent):
+            raise ProofFormatError(f"{path}: the branches' worlds are not their node's worlds")
+
+    walk(data.get("tree"), "tree", [], set(), None)
+    entries = data.get("worlds")
+    if not isinstance(entries, list) or len(entries) != len(branches):
+        raise ProofFormatError('a contingent bundle has one entry in "worlds" per world of its tree')
+    for entry in entries:
+        world, k = entry.get("world") if isinstance(entry, dict) else None, entry.get("proof") \
+            if isinstance(entry, dict) else None
+        if world not in branches or type(k) is not int or not 0 <= k < len(proofs):
+            raise ProofFormatError(f"a world entry names world {_describe(world)} and proof {_describe(k)}, "
+                                   "which are not in the tree")
+        moves, rows = branches[world]
+        proof = proofs[k]
+        extensions = proof.get("extensions") if isinstance(proof.get("extensions"), dict) else {}
+        axioms = proof.get("axioms") if isinstance(proof.get("axioms"), list) else []
+        made = extensions.get("follow_move")
+        observed = extensions.get("follow_sees")
+        length = [a.get("args") for a in axioms if isinstance(a, dict) and a.get("pred") == "follow_length"]
+        if not isinstance(made, list) or sorted(map(json.dumps, made)) != sorted(json.dumps([i, m]) for i, m in
+                                                                                   enumerate(moves)) \
+                or not isinstance(observed, list) or sorted(map(json.dumps, observed)) != sorted(rows) \
+                or length != [[len(moves)]]:
+            raise ProofFormatError(f"the proof of world {world} does not follow its branch of the tree "
+                                   "(its moves, observations or length differ)")

@@ -1,0 +1,473 @@
+"""Contingent plans as proofs: a policy tree that branches on what the agent observes.
+
+Owns: `plan_contingent(program) -> ContingentPlan` for a world with uncertain input, the
+generated observation rules (`sense_rules()`, used when the world declares no `sense`) and
+branch rules (`branch_rules(r)`: text made only from integers and fixed names), the policy tree
+and one proof per world along the branch that world follows.
+
+How (docs/worlds.md, Contingent plans), on the engine and the proofs of conformant.py:
+1. Each world's own program, plus the observation rules, is evaluated once: its moves
+   (`effect`, `no_move`, as for a conformant plan) and what the agent observes in each cell,
+   `sense(X, Y, V1, ..., Vr)`. The moves of every world are derived by the engine in one shared
+   program (`conformant._steps`, the same `wstep` facts); this module never moves an agent itself.
+2. A belief state is the set of worlds still consistent with what was observed, with the agent's
+   state (X, Y, M) in each. A move is allowed only if every world has a `wstep` for it; after it
+   the worlds split by what they observe (the `sense` facts of the new cell, and whether it is a
+   goal: the simulator ends an episode there). Every belief state reachable so is expanded, then
+   each one's worst-case number of moves to a goal in all its worlds is found backwards, by
+   increasing value (an AND-OR graph: a move is an OR choice, the observations after it an AND).
+3. The tree is read off those values; a leaf is a set of worlds that have all reached a goal by
+   one branch, the moves and observations from the root to it. Per world, the world's program
+   plus `branch_rules(r)` and the branch as facts (`follow_move(I, D)`, `follow_sees(I, V...)`,
+   `follow_length(N)`) proves `follow_goal(X, Y, M)`: every move of the branch is valid in that
+   world, what it observes after each one is exactly the branch's label, and it ends on a goal.
+   That is an ordinary crl-proof, and what the policy does in that world.
+The simulator (crl/grid) then runs the policy in every world (observations from that world's
+`sense` facts): 0 invalid actions and a goal in each, or crl refuses the plan.
+
+Does not own: the worlds (crl/program/worlds.py), the moves of one world (the dynamics, and
+`conformant._steps`), the simulator.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict, deque
+from dataclasses import dataclass, field
+
+from crl.engine import evaluate
+from crl.errors import UsageError, WorldError
+from crl.grid import Simulator
+from crl.planning.conformant import DIRECTIONS, _items, _steps, world_programs
+from crl.planning.plan import with_rules
+from crl.program import Program, build
+from crl.program.program import _dynamics_items
+from crl.proof import Proof, extract
+
+BRANCH_PREDICATES = ("follow_at", "follow_move", "follow_sees", "follow_wrong", "follow_ok", "follow_length",
+                     "follow_goal")
+MAX_BELIEF_STATES = 2_000_000
+"""The most belief states a contingent search expands before it refuses (each is a set of world states)."""
+
+
+@dataclass
+class Node:
+    """A node of the policy tree: the worlds that observed `sees` here; a move and the branches after
+    it, or (a leaf) every world on a goal."""
+
+    sees: tuple                     # the observation: a sorted tuple of sense tuples, and `done`
+    done: bool
+    worlds: list[int]               # 0-based worlds consistent with the branch to here
+    move: str | None = None
+    then: list["Node"] = field(default_factory=list)
+    leaf: int | None = None         # a leaf's index in ContingentPlan.leaves
+
+
+@dataclass
+class Leaf:
+    """A branch from the root to a leaf: the moves, the observation after each (index 0: at the start)."""
+
+    moves: list[str]
+    sees: list[tuple]
+    worlds: list[int]
+
+
+@dataclass
+class ContingentPlan:
+    """A policy tree (or why there is none), with a proof per world along the branch it follows."""
+
+    solvable: bool
+    tree: list[Node] = field(default_factory=list)              # one root per first observation
+    leaves: list[Leaf] = field(default_factory=list)
+    depth: int = 0                                              # the worst-case number of moves
+    choices: list[list[str]] = field(default_factory=list)
+    proofs: list[Proof] = field(default_factory=list)           # per world
+    leaf_of: list[int] = field(default_factory=list)            # per world: its leaf
+    replays: list = field(default_factory=list)                 # per world: (moves, invalid, reached)
+    sense_arity: int = 5
+    explanation: str = ""
+    beliefs: int = 0
+    seconds: float = 0.0
+
+    @property
+    def invalid_actions(self) -> int:
+        return sum(len(r[1]) for r in self.replays)
+
+
+def sense_rules() -> str:
+    """The default observation: in a cell the agent can be in, what entering each cell next to it needs and
+    gives, `sense(X, Y, D, N, G)` (no fact for a direction: a wall, or a cell the world blocks)."""
+    lines = []
+    for move, (dx, dy) in DIRECTIONS.items():
+        for place in ("start(X, Y)", "effect(X, Y, _, _)"):
+            lines.append(f"sense(X, Y, {move}, N, G) :- {place}, X2 = X + {dx}, Y2 = Y + {dy}, "
+                         f"effect(X2, Y2, N, G).")
+    return "\n".join(lines) + "\n"
+
+
+def branch_rules(r: int) -> str:
+    """One world's agent following a branch: its moves, what it must observe after each, and a goal at the end.
+
+    >>> print(branch_rules(1).splitlines()[-1])
+    follow_goal(X, Y, M) :- follow_at(I, X, Y, M), follow_length(I), follow_ok(I), goal(X, Y).
+    """
+    vs = "".join(f", V{i}" for i in range(1, r + 1))
+    lines = ["follow_at(0, X, Y, 0) :- start(X, Y)."]
+    for move, (dx, dy) in DIRECTIONS.items():
+        lines.append(f"follow_at(I2, X2, Y2, M2) :- follow_at(I, X, Y, M), follow_move(I, {move}), not goal(X, Y), "
+                     f"I2 = I + 1, X2 = X + {dx}, Y2 = Y + {dy}, effect(X2, Y2, N, G), M band N = N, M2 = M bor G, "
+                     f"not no_move(X, Y, {move}).")
+    lines += [f"follow_wrong(I) :- follow_at(I, X, Y, _), sense(X, Y{vs}), not follow_sees(I{vs}).",
+              f"follow_wrong(I) :- follow_at(I, X, Y, _), follow_sees(I{vs}), not sense(X, Y{vs}).",
+              "follow_ok(0) :- follow_at(0, _, _, _), not follow_wrong(0).",
+              "follow_ok(I2) :- follow_ok(I), I2 = I + 1, follow_at(I2, _, _, _), not follow_wrong(I2).",
+              "follow_goal(X, Y, M) :- follow_at(I, X, Y, M), follow_length(I), follow_ok(I), goal(X, Y)."]
+    return "\n".join(lines) + "\n"
+
+
+def _own_items(world_program: Program) -> list:
+    own = list(world_program.items)
+    shipped = _dynamics_items()
+    return own[len(shipped):] if own[:len(shipped)] == shipped else own
+
+
+def _sense_arity(first: Program) -> int | None:
+    """The arity of the world's own `sense` rule, or None when it declares none."""
+    if "sense" not in first.arities:
+        return None
+    arity, span = first.arities["sense"]
+    if arity < 2:
+        raise WorldError("an observation rule is sense(X, Y, ...): what the agent observes in cell (X, Y)", span,
+                         hint="e.g. sense(X, Y, rock, yes) :- rock(X2, Y), X2 = X + 1. (docs/worlds.md)")
+    return arity
+
+
+def sense_arity(first: Program) -> int:
+    """The arity of the observation relation: the world's own `sense`, else 5 (`sense_rules()`)."""
+    return _sense_arity(first) or 5
+
+
+def sensing_program(first: Program, extra: str = "") -> Program:
+    """World 1's program with the observation rules (its own `sense`, or `sense_rules()`) and `extra` rules."""
+    text = ("" if _sense_arity(first) is not None else sense_rules()) + extra
+    return build(_own_items(first) + (list(_items("<observation and branch rules>", text)) if text else []),
+                 first.source)
+
+
+def plan_contingent(program: Program) -> ContingentPlan:
+    """A policy tree minimising the worst-case number of moves to a goal, in every possible world."""
+    started = time.perf_counter()
+    programs = world_programs(program)
+    worlds = program.worlds
+    for world_program in programs:
+        if world_program.world is None:
+            raise UsageError(f"{program.source} has no grid block", hint="a world file holds a `grid { ... }` map")
+        clash = [p for p in BRANCH_PREDICATES if p in world_program.arities]
+        if clash:
+            raise WorldError(f"the world uses {clash[0]}, a name the contingent planner reserves",
+                             world_program.arities[clash[0]][1],
+                             hint=f"rename it; reserved: {', '.join(BRANCH_PREDICATES)}")
+    arity = sense_arity(programs[0])
+    base = sensing_program(programs[0])
+    sensed = [worlds.program(i, base=base) for i in range(len(programs))]
+    choices = [worlds.choices(i) for i in range(len(programs))]
+    models = [evaluate(p, proofs=False, goals=["effect", "no_move", "blocked", "sense"]) for p in sensed]
+    steps = _steps(sensed, models)
+    moves: dict = defaultdict(dict)   # (world, x, y, m) -> direction -> (x2, y2, m2)
+    for w, d, x, y, m, x2, y2, m2 in steps["wstep"]:
+        moves[(w - 1, x, y, m)][d] = (x2, y2, m2)
+    sees = []
+    for model in models:
+        cells: dict = defaultdict(list)
+        if model.relation("sense"):
+            for row in model.facts("sense"):
+                cells[row[:2]].append(row[2:])
+        sees.append({cell: tuple(sorted(rows, key=repr)) for cell, rows in cells.items()})
+    goals = [p.world.goals for p in sensed]
+    starts = [(i, *p.world.start, 0) for i, p in enumerate(sensed)]
+    search = _Search(moves, sees, goals)
+    roots = search.split(starts)
+    search.solve(roots)
+    unsolved = [key for key in roots.values() if key not in search.value]
+    if unsolved:
+        alone = [w for w in range(len(programs)) if _Search(moves, sees, goals).alone(starts[w])]
+        if alone:
+            named, why = f"world {alone[0] + 1} ({_named(choices[alone[0]])})", "it has no plan of its own"
+        else:
+            lost = [s[0] for s in unsolved[0]]
+            named = "; ".join(f"world {w + 1} ({_named(choices[w])})" for w in lost[:8])
+            named += f"; and {len(lost) - 8} more" if len(lost) > 8 else ""
+            why = "they observe the same things from the start, and no policy reaches a goal in all of them"
+        return ContingentPlan(False, choices=choices, explanation=f"no contingent plan: {named}: {why}",
+                              beliefs=len(search.edges), seconds=time.perf_counter() - started, sense_arity=arity)
+    leaves: list[Leaf] = []
+    tree = [search.tree(label, key, [], [], leaves) for label, key in sorted(roots.items(), key=repr)]
+    depth = max(search.value[key] for key in roots.values())
+    leaf_of = [0] * len(programs)
+    for k, leaf in enumerate(leaves):
+        for w in leaf.worlds:
+            leaf_of[w] = k
+    proofs = prove_branches(program, programs[0], leaves, arity)
+    result = ContingentPlan(True, tree, leaves, depth, choices, proofs, leaf_of, sense_arity=arity,
+                            beliefs=len(search.edges), seconds=0.0)
+    for i, (p, model) in enumerate(zip(sensed, models)):
+        replay = run_policy(result, Simulator(with_rules(p.world, model)), sees[i])
+        if replay[1] or not replay[2]:
+            raise WorldError(f"the policy does not run in world {i + 1} ({_named(choices[i])})", code="plan_mismatch",
+                             hint="the world's rules and its map disagree (docs/gridworld.md)")
+        result.replays.append(replay)
+    result.seconds = time.perf_counter() - started
+    return result
+
+
+def _named(choices: list) -> str:
+    return ", ".join(choices) or "no choice"
+
+
+class _Search:
+    """The AND-OR graph of belief states over the engine's moves, and its worst-case values.
+
+    A belief state's key is a sorted tuple of (world, x, y, m); `edges[key][d]` the keys of the
+    belief states after move d, one per observation; `value[key]` the fewest moves that reach a goal
+    in all its worlds whatever they observe."""
+
+    def __init__(self, moves: dict, sees: list, goals: list):
+        self.moves, self.sees, self.goals = moves, sees, goals
+        self.edges: dict = {}
+        self.done: set = set()
+        self.value: dict = {}
+        self.labels: dict = {}
+
+    def split(self, states) -> dict:
+        """The belief states `states` (world, x, y, m) fall into, keyed by what they observe."""
+        groups: dict = defaultdict(list)
+        for s in states:
+            w, x, y = s[0], s[1], s[2]
+            groups[(self.sees[w].get((x, y), ()), (x, y) in self.goals[w])].append(s)
+        out = {}
+        for label, group in groups.items():
+            key = tuple(sorted(group))
+            out[label] = key
+            self.labels[key] = label
+        return out
+
+    def expand(self, roots) -> None:
+        queue = deque(k for k in roots if k not in self.edges)
+        for key in queue:
+            self.edges.setdefault(key, {})
+        while queue:
+            key = queue.popleft()
+            if self.labels[key][1]:
+                self.done.add(key)
+                continue
+            out = self.edges[key]
+            for d in DIRECTIONS:
+                after = []
+                for w, x, y, m in key:
+                    nxt = self.moves.get((w, x, y, m), {}).get(d)
+                    if nxt is None:
+                        break
+                    after.append((w, *nxt))
+                else:
+                    children = self.split(after)
+                    out[d] = children
+                    for child in children.values():
+                        if child not in self.edges:
+                            if len(self.edges) >= MAX_BELIEF_STATES:
+                                raise WorldError(f"the contingent search passed {MAX_BELIEF_STATES:,} belief "
+                                                 "states", code="too_many_worlds",
+                                                 hint="make fewer inputs uncertain, or the map smaller")
+                            self.edges[child] = {}
+                            queue.append(child)
+
+    def solve(self, roots: dict) -> None:
+        """Values by increasing worst case: a (state, move) is solved when its last branch is."""
+        self.expand(roots.values())
+        parents: dict = defaultdict(list)
+        waiting: dict = {}
+        for key, out in self.edges.items():
+            for d, children in out.items():
+                waiting[(key, d)] = len(children)
+                for child in children.values():
+                    parents[child].append((key, d))
+        frontier = list(self.done)
+        for key in frontier:
+            self.value[key] = 0
+        level = 0
+        while frontier:
+            following = []
+            for child in frontier:
+                for pair in parents[child]:
+                    waiting[pair] -= 1
+                    if waiting[pair] == 0 and pair[0] not in self.value:
+                        self.value[pair[0]] = level + 1
+                        following.append(pair[0])
+            frontier, level = following, level + 1
+
+    def alone(self, start) -> bool:
+        """Whether one world has no plan of its own."""
+        roots = self.split([start])
+        self.solve(roots)
+        return any(key not in self.value for key in roots.values())
+
+    def tree(self, label, key, moves, seen, leaves) -> Node:
+        worlds = [s[0] for s in key]
+        seen = seen + [label[0]]
+        if key in self.done:
+            leaves.append(Leaf(list(moves), seen, worlds))
+            return Node(label[0], True, worlds, leaf=len(leaves) - 1)
+        best = min((d for d, children in self.edges[key].items()
+                    if all(c in self.value for c in children.values())),
+                   key=lambda d: (max(self.value[c] for c in self.edges[key][d].values()), list(DIRECTIONS).index(d)))
+        then = [self.tree(lab, child, moves + [best], seen, leaves)
+                for lab, child in sorted(self.edges[key][best].items(), key=repr)]
+        return Node(label[0], False, worlds, best, then)
+
+
+def branch_program(base: Program, leaf: Leaf) -> Program:
+    """`base` (a world's program with the branch rules) following `leaf`'s branch."""
+    return base.with_facts({"follow_move": ({(i, d) for i, d in enumerate(leaf.moves)}, set()),
+                            "follow_sees": ({(i, *row) for i, rows in enumerate(leaf.sees) for row in rows}, set()),
+                            "follow_length": ({(len(leaf.moves),)}, set())})
+
+
+def prove_branches(program: Program, first: Program, leaves: list[Leaf], arity: int) -> list[Proof]:
+    """Per world, the proof that it follows its leaf's branch to a goal."""
+    base = branch_base(first, arity)
+    proofs: list = [None] * len(program.worlds)
+    for leaf in leaves:
+        mine = branch_program(base, leaf)
+        for w in leaf.worlds:
+            proofs[w] = prove_branch(program.worlds.program(w, base=mine))
+    return proofs
+
+
+def branch_base(first: Program, arity: int) -> Program:
+    """World 1's program with the observation and branch rules (facts of no branch yet)."""
+    return sensing_program(first, branch_rules(arity - 2))
+
+
+def prove_branch(program: Program) -> Proof:
+    model = evaluate(program, goals=["follow_goal"])
+    found = sorted(model.facts("follow_goal"))
+    if not found:
+        raise WorldError("the branch does not reach a goal in this world", code="plan_mismatch")
+    return extract(model, "follow_goal", found[0])
+
+
+def run_policy(result: ContingentPlan, simulator: Simulator, sees: dict) -> tuple[list[str], list, bool]:
+    """The policy run by the simulator in one world, observing with `sees` (cell -> sense tuples):
+    the moves made, the invalid ones, and whether it ended on a goal."""
+    state = simulator.reset()
+    goals = simulator.world.goals
+
+    def branch(nodes):
+        label = (sees.get(state.pos, ()), state.pos in goals)
+        return next((node for node in nodes if (node.sees, node.done) == label), None)
+
+    node, made, invalid = branch(result.tree), [], []
+    while node is not None and not node.done:
+        made.append(node.move)
+        state, valid, reason = simulator.step(state, node.move)
+        if not valid:
+            invalid.append((len(made) - 1, node.move, reason))
+        node = branch(node.then)
+    return made, invalid, node is not None and state.pos in goals
+
+
+def _shown(value) -> str:
+    return str(value)
+
+
+def observation_text(sees: tuple) -> str:
+    """An observation as the agent's sense facts without the cell: `down 0 0; right 0 1`."""
+    return "; ".join(" ".join(map(_shown, row)) for row in sees) or "nothing"
+
+
+def _worlds_text(worlds: list[int]) -> str:
+    shown = ", ".join(str(w + 1) for w in sorted(worlds)[:12]) + (", ..." if len(worlds) > 12 else "")
+    return f"world{'s' if len(worlds) > 1 else ''} {shown}"
+
+
+def _chain(node: Node) -> tuple[list[str], Node]:
+    """The moves from `node` while the policy does not branch, and the node where it branches or ends."""
+    moves = []
+    while not node.done and len(node.then) == 1:
+        moves.append(node.move)
+        node = node.then[0]
+    if not node.done:
+        moves.append(node.move)
+    return moves, node
+
+
+def tree_text(result: ContingentPlan) -> str:
+    """The policy as an indented tree: at each branch what is observed, the worlds, the moves until the next."""
+    lines: list[str] = []
+
+    def show(node: Node, depth: int, indent: str) -> None:
+        moves, end = _chain(node)
+        head = f"{indent}- observe [{observation_text(node.sees)}] ({_worlds_text(node.worlds)}): "
+        total = depth + len(moves)
+        if end.done:
+            lines.append(head + (" ".join(moves) + ", " if moves else "") + f"goal after {total} moves")
+            return
+        lines.append(head + " ".join(moves))
+        for child in end.then:
+            show(child, total, indent + "  ")
+
+    for root in result.tree:
+        show(root, 0, "")
+    return "\n".join(lines) + "\n"
+
+
+def tree_json(node: Node) -> dict:
+    out = {"sees": [list(row) for row in node.sees], "goal": node.done, "worlds": [w + 1 for w in node.worlds]}
+    if node.done:
+        return out | {"leaf": node.leaf}
+    return out | {"move": node.move, "then": [tree_json(child) for child in node.then]}
+
+
+def tree_svg(result: ContingentPlan) -> str:
+    """The policy's branches as an SVG picture: a box per stretch without a branch (its worlds and moves),
+    a line per observation to the next box, written as plain text."""
+    from xml.sax.saxutils import escape
+
+    boxes: list[tuple[int, float, list[str]]] = []   # (level, x slot, text lines)
+    lines: list[tuple[int, float, int, float]] = []
+    slot = [0]
+
+    def place(node: Node, level: int) -> float:
+        moves, end = _chain(node)
+        text = [f"see {observation_text(node.sees)}"[:60], _worlds_text(node.worlds)[:60],
+                (" ".join(moves) or "(no move)")[:60]]
+        if end.done:
+            x = float(slot[0])
+            slot[0] += 1
+            boxes.append((level, x, text + ["goal"]))
+            return x
+        xs = [place(child, level + 1) for child in end.then]
+        x = sum(xs) / len(xs)
+        for cx in xs:
+            lines.append((level, x, level + 1, cx))
+        boxes.append((level, x, text))
+        return x
+
+    for root in result.tree:
+        place(root, 0)
+    w, h, gap_x, gap_y = 230, 74, 20, 40
+    width = max(1, slot[0]) * (w + gap_x) + gap_x
+    height = (max(b[0] for b in boxes) + 1) * (h + gap_y) + gap_y if boxes else h
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
+           f'font-family="monospace" font-size="11">']
+    left = lambda x: gap_x + x * (w + gap_x)  # noqa: E731
+    top = lambda level: gap_y + level * (h + gap_y)  # noqa: E731
+    for a, xa, b, xb in lines:
+        out.append(f'<line x1="{left(xa) + w / 2:.0f}" y1="{top(a) + h}" x2="{left(xb) + w / 2:.0f}" '
+                   f'y2="{top(b)}" stroke="#555"/>')
+    for level, x, text in boxes:
+        fill = "#d9f2d9" if text[-1] == "goal" else "#eef"
+        out.append(f'<rect x="{left(x):.0f}" y="{top(level)}" width="{w}" height="{h}" fill="{fill}" stroke="#333"/>')
+        for i, line in enumerate(text):
+            out.append(f'<text x="{left(x) + 6:.0f}" y="{top(level) + 16 + 16 * i}">{escape(line)}</text>')
+    out.append("</svg>")
+    return "\n".join(out) + "\n"
