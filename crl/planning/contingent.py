@@ -95,13 +95,17 @@ class ContingentPlan:
 
 
 def sense_rules() -> str:
-    """The default observation: in a cell the agent can be in, what entering each cell next to it needs and
-    gives, `sense(X, Y, D, N, G)` (no fact for a direction: a wall, or a cell the world blocks)."""
+    """The default observation: in a cell the agent can stand on, what each cell next to it is,
+    `sense(X, Y, D, floor, none)`, `sense(X, Y, D, key, K)` or `sense(X, Y, D, door, K)` with K the key's
+    letter (no fact for a direction: a wall, the map's edge, or a cell the world blocks)."""
     lines = []
     for move, (dx, dy) in DIRECTIONS.items():
-        for place in ("start(X, Y)", "effect(X, Y, _, _)"):
-            lines.append(f"sense(X, Y, {move}, N, G) :- {place}, X2 = X + {dx}, Y2 = Y + {dy}, "
-                         f"effect(X2, Y2, N, G).")
+        for place in ("floor(X, Y)", "door(_, X, Y)"):
+            near = f"{place}, X2 = X + {dx}, Y2 = Y + {dy}"
+            lines += [f"sense(X, Y, {move}, floor, none) :- {near}, floor(X2, Y2), not key(_, X2, Y2), "
+                      "not blocked(X2, Y2).",
+                      f"sense(X, Y, {move}, key, K) :- {near}, key(K, X2, Y2), not blocked(X2, Y2).",
+                      f"sense(X, Y, {move}, door, K) :- {near}, door(K, X2, Y2), not blocked(X2, Y2)."]
     return "\n".join(lines) + "\n"
 
 
