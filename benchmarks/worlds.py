@@ -11,7 +11,9 @@ Families (docs/worlds.md):
   (`legend "?" one_of("#", ".")`): 2^K worlds.
 - `rocks-N`: a wall across a room with N gaps, a rock in one of them (`one_of` with N
   alternatives) and one more gap at the far end that no rock blocks: N worlds.
-"seconds" is one `plan_conformant` (median of 3), "beliefs" the belief states the engine derived,
+- `doors-N` (`--doors`, contingent, `crl plan --sense`): CLG's doors family, an N x N room with
+  (N-1)/2 walls, each with one open door in an unknown row: N^((N-1)/2) worlds.
+"seconds" is one `plan_conformant` (median of 3; one `plan_contingent` for doors), "beliefs" the belief states the engine derived,
 "peak MB" tracemalloc's peak for one plan, "bundle KB" the size of the `-o` bundle (a proof per world).
 """
 
@@ -62,6 +64,33 @@ def rocks_world(n: int) -> str:
             f"one_of {{ {rocks} }}\nblocked(X, Y) :- rock(X, Y).\n")
 
 
+def doors_world(n: int) -> str:
+    """CLG doors-n: walls at the even columns, each open in one unknown row; S top left, G bottom right."""
+    walls = list(range(2, n + 1, 2))
+    rows = ["#" * (n + 2)]
+    for y in range(1, n + 1):
+        rows.append("#" + "".join("S" if (x, y) == (1, 1) else "G" if (x, y) == (n, n) else "."
+                                  for x in range(1, n + 1)) + "#")
+    rows.append("#" * (n + 2))
+    head = (f"% CLG doors-{n}: a {n}x{n} grid with {len(walls)} walls (columns {', '.join(map(str, walls))}), each "
+            f"with one\n% open door in an unknown row: {n}^{len(walls)} = {n ** len(walls)} possible worlds.\n")
+    blocks = "".join("one_of { " + "; ".join(f"door_at({x}, {y})" for y in range(1, n + 1)) + " }\n" for x in walls)
+    return (head + "grid {\n" + "\n".join(rows) + "\n}\n" + blocks + "".join(f"wall_column({x}).\n" for x in walls)
+            + "blocked(X, Y) :- wall_column(X), floor(X, Y), not door_at(X, Y).\n")
+
+
+def measure_contingent(text: str) -> dict:
+    tracemalloc.start()
+    started = time.perf_counter()
+    result = api.plan_contingent(crl.parse(text))
+    seconds = time.perf_counter() - started
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    size = len(json.dumps(api.contingent_json(result))) if result.solvable else 0
+    return {"worlds": len(result.choices), "length": result.depth if result.solvable else None,
+            "seconds": seconds, "beliefs": result.beliefs, "peak_mb": peak / 1e6, "bundle_kb": size / 1e3}
+
+
 def measure(text: str) -> dict:
     times = []
     for _ in range(3):
@@ -83,13 +112,16 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--json", metavar="OUT")
+    parser.add_argument("--doors", type=int, nargs="*", metavar="N", help="only contingent doors-N (default 3 5)")
     args = parser.parse_args(argv)
     cases = [(f"cells-{k} ({n}x{n})", cells_world(n, k)) for n, k in (QUICK["cells"] if args.quick else CELLS)]
     cases += [(f"rocks-{n}", rocks_world(n)) for n in (QUICK["rocks"] if args.quick else ROCKS)]
+    if args.doors is not None:
+        cases = [(f"doors-{n} (sense)", doors_world(n)) for n in (args.doors or [3, 5])]
     rows = []
     print(f"{'case':<18} {'worlds':>6} {'length':>6} {'seconds':>8} {'beliefs':>8} {'peak MB':>8} {'bundle KB':>9}")
     for name, text in cases:
-        row = {"case": name} | measure(text)
+        row = {"case": name} | (measure_contingent(text) if "sense" in name else measure(text))
         rows.append(row)
         length = "none" if row["length"] is None else row["length"]
         print(f"{name:<18} {row['worlds']:>6} {length:>6} {row['seconds']:>8.2f} {row['beliefs']:>8} "
