@@ -7,12 +7,14 @@ where it stands. Like the simulator, it never consults rules or the planner.
 Does not own: what the agent knows or how it learns (crl/planning/learn.py).
 
 Invariant: the truth is the map as drawn; a hidden wall is a wall, lava is a floor cell that
-ends the episode when entered, and every door is opened by the key of its letter (if any).
+ends the episode when entered, a one-way cell is floor that may be left only in its direction
+(the agent stays in place otherwise, before anything happens at the cell it moved toward), and every door is opened by the key of its letter (if any).
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from crl.grid.simulator import Simulator, State
@@ -24,12 +26,17 @@ HIDDEN_LEGEND = {
     "risky_floor": ("!", "floor"),
     "risky_wall": ("!", "wall"),
     "lava": ("!", "lava"),
+    "oneway_up": ("*", "up"),
+    "oneway_down": ("*", "down"),
+    "oneway_left": ("*", "left"),
+    "oneway_right": ("*", "right"),
 }
 """The legend predicates of a hidden world: predicate -> (what the agent sees, what the cell is).
-`?` cells are harmless to try (floor or wall); `!` cells may be lava."""
+`?` cells are harmless to try (floor or wall); `!` cells may be lava; a `*` cell is floor that may
+be left in one direction only, which the agent does not know (trying another leaves it in place)."""
 
-OUTCOMES = ("moved", "wall", "locked", "edge", "fatal")
-"""What trying a move does: the agent moves, stays in place for one of three reasons, or dies."""
+OUTCOMES = ("moved", "wall", "locked", "oneway", "edge", "fatal")
+"""What trying a move does: the agent moves, stays in place for one of four reasons, or dies."""
 
 
 @dataclass(frozen=True)
@@ -38,7 +45,8 @@ class HiddenWorld:
 
     `world` is the map as decoded (legend cells are floor there); `unknown` are the `?` cells,
     `risky` the `!` cells, `hidden_walls` and `lava` what some of them are in truth. `warmth`:
-    the agent feels, on each cell it stands on, whether lava is next to it.
+    the agent feels, on each cell it stands on, whether lava is next to it. `oneway` maps each
+    `*` cell to the one move (up, down, left, right) that may leave it.
     """
 
     world: World
@@ -47,6 +55,7 @@ class HiddenWorld:
     hidden_walls: frozenset[Cell]
     lava: frozenset[Cell]
     warmth: bool
+    oneway: Mapping[Cell, str] = dataclasses.field(default_factory=dict)
 
     @classmethod
     def of(cls, world: World, warmth: bool) -> HiddenWorld:
@@ -56,12 +65,15 @@ class HiddenWorld:
                    risky=frozenset(c for c, (shown, _) in seen.items() if shown == "!"),
                    hidden_walls=frozenset(c for c, (_, truth) in seen.items() if truth == "wall"),
                    lava=frozenset(c for c, (_, truth) in seen.items() if truth == "lava"),
-                   warmth=warmth)
+                   warmth=warmth,
+                   oneway={c: truth for c, (shown, truth) in seen.items() if shown == "*"})
 
     def truth(self) -> World:
-        """The world the environment moves the agent in: hidden walls are walls."""
+        """The world the environment moves the agent in: hidden walls are walls, and a one-way cell may
+        be left only in its direction (every other move out of it is forbidden)."""
+        forbidden = frozenset((*cell, move) for cell, way in self.oneway.items() for move in MOVES if move != way)
         return dataclasses.replace(self.world, walls=self.world.walls | self.hidden_walls, legend={}, symbols={},
-                                   drawing=())
+                                   drawing=(), forbidden=self.world.forbidden | forbidden)
 
     def view(self) -> tuple[str, ...]:
         """The map as the agent sees it: `?` and `!` for what it does not know, `+` for a door (its letter
@@ -73,6 +85,8 @@ class HiddenWorld:
             rows[y][x] = "?"
         for x, y in self.risky:
             rows[y][x] = "!"
+        for x, y in self.oneway:
+            rows[y][x] = "*"
         return tuple("".join(row) for row in rows)
 
     def door_key(self, cell: Cell) -> str:
@@ -91,15 +105,16 @@ class Environment:
         return self._sim.reset()
 
     def step(self, state: State, move: str) -> tuple[State, str]:
-        """The state after trying `move`, and the outcome (see OUTCOMES). Entering lava is `fatal`."""
+        """The state after trying `move`, and the outcome (see OUTCOMES). Entering lava is `fatal`; leaving
+        a one-way cell against its direction is `oneway`, whatever the cell moved toward is."""
         dx, dy = MOVES[move]
         target = (state.pos[0] + dx, state.pos[1] + dy)
-        if target in self.hidden.lava:
+        if target in self.hidden.lava and (*state.pos, move) not in self._sim.world.forbidden:
             return State(target, state.keys), "fatal"
         after, valid, reason = self._sim.step(state, move)
         if valid:
             return after, "moved"
-        return after, {"wall": "wall", "locked": "locked"}.get(reason, "edge")
+        return after, {"wall": "wall", "locked": "locked", "no_move": "oneway"}.get(reason, "edge")
 
     def warm(self, cell: Cell) -> bool | None:
         """Whether lava is next to `cell`; None when the world gives the agent no sense of warmth."""

@@ -51,9 +51,9 @@ class Observation:
 
     episode: int
     step: int
-    kind: str          # cell, door or heat
-    subject: tuple     # (x, y) for a cell or heat, (door, mask) for a door
-    outcome: str       # floor/wall, open/shut, warm/cool
+    kind: str          # cell, door, heat or exit
+    subject: tuple     # (x, y) for a cell or heat, (door, mask) for a door, (x, y, move) for an exit
+    outcome: str       # floor/wall, open/shut, warm/cool, open/shut
 
     @property
     def pred(self) -> str:
@@ -97,6 +97,7 @@ class Learning:
     inconsistency: dict | None = None
     seconds: float = 0.0
     key_bits: dict[str, int] = field(default_factory=dict)
+    fatal_episodes: list[int] = field(default_factory=list)  # the episode of each fatal action
 
     @property
     def failed_tries(self) -> int:
@@ -110,6 +111,8 @@ class Learning:
                 out.append(("known_floor", obs.subject, obs))
             elif obs.kind == "door" and obs.outcome == "open":
                 out.append(("opens", (obs.subject[1], obs.subject[0]), obs))
+            elif obs.kind == "exit" and obs.outcome == "open":
+                out.append(("exits", obs.subject, obs))
             elif obs.kind == "heat" and obs.outcome == "cool":
                 out += [("safe", c, obs) for c in _neighbours(obs.subject) if c in self.hidden.risky]
         first: dict[tuple, tuple[str, tuple, Observation]] = {}
@@ -147,6 +150,7 @@ def knowledge_program(hidden: HiddenWorld) -> Program:
     program.add_facts("unknown", sorted(hidden.unknown))
     program.add_facts("risky", sorted(hidden.risky))
     program.add_facts("door", [(door_name(c), *c) for c in sorted(world.doors)])
+    program.add_facts("oneway", sorted(hidden.oneway))
     return program
 
 
@@ -173,6 +177,8 @@ class Knowledge:
         self.shut: dict[Cell, int] = {}           # union of the masks tried in vain on each door
         self.heat: dict[Cell, Observation] = {}
         self.safe: set[Cell] = set()              # cells next to a cell felt cool
+        self.exits: dict[tuple, Observation] = {}  # (x, y, move) -> the observation of a one-way cell left so
+        self.tried_exits: set[tuple] = set()
         self.evaluations = 0
 
     def mask(self, keys) -> int:
@@ -191,6 +197,10 @@ class Knowledge:
                 self.opens.setdefault(cell, []).append((mask, obs))
             else:
                 self.shut[cell] = self.shut.get(cell, 0) | mask
+        elif obs.kind == "exit":
+            self.tried_exits.add(obs.subject)
+            if obs.outcome == "open":
+                self.exits[obs.subject] = obs
         else:
             self.heat[obs.subject] = obs
             if obs.outcome == "cool":
@@ -235,23 +245,32 @@ class Knowledge:
         self._now, self._synced = now, len(self.observations)
         return self._maintained.model
 
-    def is_try(self, mask: int, target: Cell) -> str | None:
-        """What is unknown about entering `target` holding `mask`: "cell", "door", or None (known)."""
+    def unknowns(self, mask: int, source: Cell, move: str, target: Cell) -> list[str]:
+        """What is unknown about moving from `source` to `target` holding `mask`: "exit" (leaving a one-way
+        cell that way), then "cell" or "door" (entering the target); empty when the move is known."""
+        out = []
+        if source in self.hidden.oneway and (*source, move) not in self.exits:
+            out.append("exit")
         if target in self.hidden.unknown or target in self.hidden.risky:
-            return None if target in self.floor else "cell"
-        if target in self.hidden.world.doors:
-            known = any(mask & n == n for n, _ in self.opens.get(target, ()))
-            return None if known else "door"
-        return None
+            if target not in self.floor:
+                out.append("cell")
+        elif target in self.hidden.world.doors and self.expected_door(mask, target) is None:
+            out.append("door")
+        return out
 
-    def expected(self, mask: int, target: Cell) -> Observation | None:
-        """The observation that says entering `target` holding `mask` succeeds (None for what the agent sees)."""
-        if target in self.floor:
-            return self.tried_cells[target]
+    def expected_door(self, mask: int, target: Cell) -> Observation | None:
         for n, obs in self.opens.get(target, ()):
             if mask & n == n:
                 return obs
         return None
+
+    def expected(self, mask: int, source: Cell, move: str, target: Cell) -> Observation | None:
+        """An observation that says the move succeeds (None when only the map says so)."""
+        if (*source, move) in self.exits:
+            return self.exits[(*source, move)]
+        if target in self.floor:
+            return self.tried_cells[target]
+        return self.expected_door(mask, target)
 
 
 def _neighbours(cell: Cell) -> list[Cell]:
@@ -333,6 +352,8 @@ class _Run:
                 proof = knowledge.plan(state.pos, mask, goal="probe")
                 tried = True
             if proof is None:
+                if knowledge.hidden.oneway and (state.pos != knowledge.hidden.world.start or state.keys):
+                    return "trapped"  # one-way cells led here; from the start, the next episode may do better
                 return "stuck"
             chain = path_of(proof)
             if proof.goal.pred == "plan_goal" and knowledge.hidden.warmth and self.final(chain):
@@ -348,46 +369,66 @@ class _Run:
                     return "budget"
                 dx, dy = MOVES[move]
                 target = (x + dx, y + dy)
-                unknown = knowledge.is_try(m, target)
-                expected = knowledge.expected(m, target)
+                unknown = knowledge.unknowns(m, (x, y), move, target)
                 after, outcome = env.step(state, move)
                 step += 1
                 result.moves += 1
                 if outcome == "fatal":
                     result.fatal += 1
+                    result.fatal_episodes.append(episode)
                     return "fatal"
-                if unknown is None:
-                    if outcome != "moved":
-                        self.contradiction(episode, step, f"entering {target}", outcome, expected)
-                        return "inconsistent"
-                    state = after
-                else:
+                observed = self.observe(episode, step, (x, y, m), move, target, unknown, outcome)
+                if observed is None:
+                    return "inconsistent"
+                if unknown:
                     tried = True
-                    success = outcome == "moved"
-                    if unknown == "cell":
-                        obs = Observation(episode, step, "cell", target, "floor" if success else "wall")
-                        kind = "risky" if target in knowledge.hidden.risky else "unknown"
-                        what = f"enter the {kind} cell ({target[0]},{target[1]})"
-                    else:
-                        obs = Observation(episode, step, "door", (door_name(target), m), "open" if success else "shut")
-                        held = ", ".join(result.letters(m)) or "no key"
-                        what = f"open the door at ({target[0]},{target[1]}) holding {held}"
-                    knowledge.record(obs)
-                    result.tries.append(Try(episode, step, what, outcome, success))
-                    state = after
+                    result.tries.append(Try(episode, step, observed, outcome, outcome == "moved"))
+                state = after
                 if state.pos != target:
                     break  # a failed try: plan again from here
                 proved = self.sense(episode, step, state.pos)
                 if proved is None:
                     return "inconsistent"
-                if unknown is not None or proved:
+                if unknown or proved:
                     tried = True
                     break  # a successful try, or a risky cell proved safe: plan again with what it taught
 
+    def observe(self, episode: int, step: int, state: tuple, move: str, target: Cell, unknown: list[str],
+                outcome: str) -> str | None:
+        """Record what the move taught (each unknown it resolved) and describe the try; None (and the
+        contradiction reported) when the outcome contradicts what was known, recording nothing."""
+        knowledge, (x, y, m) = self.knowledge, state
+        # A one-way cell is left, or not, before anything happens at the target.
+        left = outcome != "oneway"
+        exit_known = (x, y) not in knowledge.hidden.oneway or "exit" not in unknown
+        target_unknown = [kind for kind in unknown if kind != "exit"]
+        if (exit_known and not left) or (left and not target_unknown and outcome != "moved"):
+            self.contradiction(episode, step, f"entering {target}", outcome,
+                               knowledge.expected(m, (x, y), move, target))
+            return None
+        what = []
+        if "exit" in unknown:
+            knowledge.record(Observation(episode, step, "exit", (x, y, move), "open" if left else "shut"))
+            what.append(f"leave the one-way cell ({x},{y}) moving {move}")
+        if target_unknown and left:
+            success = outcome == "moved"
+            if target_unknown == ["cell"]:
+                knowledge.record(Observation(episode, step, "cell", target, "floor" if success else "wall"))
+            else:
+                knowledge.record(Observation(episode, step, "door", (door_name(target), m),
+                                             "open" if success else "shut"))
+        if target_unknown == ["cell"]:
+            kind = "risky" if target in knowledge.hidden.risky else "unknown"
+            what.append(f"enter the {kind} cell ({target[0]},{target[1]})")
+        elif target_unknown:
+            held = ", ".join(self.result.letters(m)) or "no key"
+            what.append(f"open the door at ({target[0]},{target[1]}) holding {held}")
+        return ", then ".join(what)
+
     def final(self, chain) -> bool:
         """Whether a plan needs no try."""
-        return all(self.knowledge.is_try(m, (x + dx, y + dy)) is None
-                   for (x, y, m), move in zip(chain, moves_of(chain)) for dx, dy in [MOVES[move]])
+        return not any(self.knowledge.unknowns(m, (x, y), move, (x + dx, y + dy))
+                       for (x, y, m), move in zip(chain, moves_of(chain)) for dx, dy in [MOVES[move]])
 
     def sense(self, episode: int, step: int, cell: Cell) -> bool | None:
         """Feel the warmth on `cell` and record it the first time. Whether that proved an untried risky
@@ -461,7 +502,9 @@ def describe(result: Learning) -> str:
     hidden = result.hidden
     world = hidden.world
     lines = [f"hidden: {len(hidden.unknown)} unknown cell(s) `?`, {len(hidden.risky)} risky cell(s) `!`, "
-             f"{len(world.doors)} door(s) whose key is unknown; warmth next to lava: "
+             f"{len(world.doors)} door(s) whose key is unknown"
+             f"{f', {len(hidden.oneway)} one-way cell(s) `*` whose direction is unknown' if hidden.oneway else ''}"
+             f"; warmth next to lava: "
              f"{'felt' if hidden.warmth else 'not felt'}", "the agent sees:", *hidden.view(), "", "tries:"]
     lines += [f"  episode {t.episode} step {t.step}: {t.what}: {'succeeded' if t.success else t.outcome}"
               for t in result.tries] or ["  none"]
@@ -527,6 +570,9 @@ def agrees_with_truth(result: Learning) -> tuple[int, int]:
         elif node.pred == "observed_door":
             door, mask = node.args[2:4]
             right += (hidden.door_key(_door_cell(door)) in result.letters(mask)) == (outcome == "open")
+        elif node.pred == "observed_exit":
+            x, y, move = node.args[2:5]
+            right += (outcome == "open") == (hidden.oneway.get((x, y)) == move)
         else:
             cell = node.args[2:4]
             right += (outcome == "cool") == all(c not in lava for c in _neighbours(cell))
@@ -539,7 +585,8 @@ def truth_text(hidden: HiddenWorld) -> str:
     rows = [list(row) for row in hidden.truth().drawing]
     for x, y in hidden.lava:
         rows[y][x] = "~"
-    return "grid {\n" + "\n".join("".join(row) for row in rows) + "\n}\nlegend \"~\" blocked.\n"
+    forbidden = "".join(f"no_move({x}, {y}, {move}).\n" for x, y, move in sorted(hidden.truth().forbidden))
+    return "grid {\n" + "\n".join("".join(row) for row in rows) + "\n}\nlegend \"~\" blocked.\n" + forbidden
 
 
 @dataclass
