@@ -2,20 +2,25 @@
 
 `hidden_world(seed)` draws a small map as world-file text: walls, keys, doors whose letters may
 name no key, `?` cells (legend `,` floor / `%` wall), `!` cells (`;` floor / `&` wall / `~` lava),
-often around the goal,
-and, in most worlds, the `warmth.` fact. `discoverable(text)` reads that text itself and decides,
-over the truth and what the agent can learn of it, whether a goal is reachable without ever
-risking lava: a monotone closure (moves are reversible and keys never used up), where a `!`
-floor cell counts only once the agent could stand next to it on a cell with no lava beside.
-It knows nothing of crl.
+often around the goal, in about half of them one-way cells `*` (`^` `=` `<` `>`: floor that may
+be left only up, down, left or right), and, in most worlds, the `warmth.` fact.
+`discoverable(text)` reads that text itself and decides, over the truth and what the agent can
+learn of it, whether a goal is reachable without ever risking lava: a breadth-first search over
+(position, keys held) from the start in the truth (one-way cells make moves irreversible; every
+episode starts again from S, and keys are never used up), where a `!` floor cell counts only once
+the agent could stand next to it, in a state that search reaches, on a cell with no lava beside;
+the search is repeated until that set of cells stops growing. It knows nothing of crl.
 """
 
 from __future__ import annotations
 
 import random
 
-LEGEND = {",": "unknown_floor", "%": "unknown_wall", ";": "risky_floor", "&": "risky_wall", "~": "lava"}
+LEGEND = {",": "unknown_floor", "%": "unknown_wall", ";": "risky_floor", "&": "risky_wall", "~": "lava",
+          "^": "oneway_up", "=": "oneway_down", "<": "oneway_left", ">": "oneway_right"}
 STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1))
+ONEWAY = {"^": (0, -1), "=": (0, 1), "<": (-1, 0), ">": (1, 0)}
+NAMES = {(0, -1): "up", (0, 1): "down", (-1, 0): "left", (1, 0): "right"}
 
 
 def hidden_world(seed: int) -> str:
@@ -45,6 +50,15 @@ def hidden_world(seed: int) -> str:
             x, y = goal[0] + dx, goal[1] + dy
             if 0 < x < width - 1 and 0 < y < height - 1 and rows[y][x] in ".#":
                 rows[y][x] = rng.choice([*letters, ";", "&", "~", ",", "%", "#"])
+    ways = random.Random(seed + 100_000)  # its own draws, so that the rest of each world stays as it was
+    if ways.random() < 0.5:
+        plain = [(x, y) for x, y in inner if rows[y][x] == "."]
+        beside = [c for c in plain if any((c[0] + dx, c[1] + dy) in (start, goal) for dx, dy in STEPS)]
+        chosen = ways.sample(plain, min(len(plain), ways.randint(1, 3)))
+        if beside and ways.random() < 0.5:
+            chosen.append(ways.choice(beside))
+        for x, y in chosen:
+            rows[y][x] = ways.choice("^=<>")
     text = "grid {\n" + "\n".join("".join(row) for row in rows) + "\n}\n"
     text += "".join(f'legend "{char}" {pred}.\n' for char, pred in LEGEND.items())
     if rng.random() < 0.8:
@@ -54,70 +68,63 @@ def hidden_world(seed: int) -> str:
 
 def _map(text: str) -> list[str]:
     lines = text.split("\n")
-    return lines[1:lines.index("}")]
+    return lines[lines.index("grid {") + 1:lines.index("}")]
 
 
 def discoverable(text: str, known: bool = False) -> bool:
-    """Whether a safe learner can reach a goal: the closure of what it can enter, from the truth.
+    """Whether a safe learner can reach a goal in the truth, learning what it can safely learn.
     `known`: whether an agent that knows the truth can (it never needs to feel a `!` floor cell safe)."""
-    at, reached = _closure(text, known)
-    return any(at[cell] == "G" for cell in reached)
+    return shortest(text, known) is not None
 
 
-def shortest(text: str) -> int | None:
-    """The fewest moves to a goal over the cells a safe learner can discover, by breadth-first search
-    over (position, keys held) in the truth."""
-    at, cells = _closure(text, False)
-    start = next(cell for cell, c in at.items() if c == "S")
-    frontier, seen, moves = [(start, frozenset())], {(start, frozenset())}, 0
-    while frontier:
-        if any(at[pos] == "G" for pos, _ in frontier):
-            return moves
-        following = []
-        for pos, keys in frontier:
-            for dx, dy in STEPS:
-                nxt = (pos[0] + dx, pos[1] + dy)
-                c = at.get(nxt, "#")
-                if nxt not in cells or (c.isupper() and c not in "SG" and c.lower() not in keys):
-                    continue
-                state = (nxt, keys | {c} if c.islower() else keys)
-                if state not in seen:
-                    seen.add(state)
-                    following.append(state)
-        frontier, moves = following, moves + 1
-    return None
+def shortest(text: str, known: bool = False) -> int | None:
+    """The fewest moves to a goal over what a safe learner can discover, or None."""
+    at, distance = _closure(text, known)
+    found = [moves for (pos, _keys), moves in distance.items() if at[pos] == "G"]
+    return min(found) if found else None
 
 
 def _closure(text: str, known: bool):
+    """The map, and the distance from the start of every state (position, keys held) a safe learner can
+    reach: breadth-first search with the `!` floor cells proved safe so far, until no more are."""
     rows = _map(text)
     warmth = "\nwarmth." in text
     at = {(x, y): c for y, row in enumerate(rows) for x, c in enumerate(row)}
     lava = {cell for cell, c in at.items() if c == "~"}
+    start = next(cell for cell, c in at.items() if c == "S")
 
     def cool(cell) -> bool:
         return warmth and not any((cell[0] + dx, cell[1] + dy) in lava for dx, dy in STEPS)
 
-    start = next(cell for cell, c in at.items() if c == "S")
-    reached, keys = {start}, set()
-    changed = True
-    while changed:
-        changed = False
-        for cell in list(reached):
-            for dx, dy in STEPS:
-                nxt = (cell[0] + dx, cell[1] + dy)
-                c = at.get(nxt, "#")
-                if nxt in reached or c in "#%&~":
+    safe: set = set()
+    while True:
+        distance = _search(at, start, safe, known)
+        felt = {(x + dx, y + dy) for (x, y), _keys in distance if cool((x, y)) for dx, dy in STEPS}
+        if felt <= safe:
+            return at, distance
+        safe |= felt
+
+
+def _search(at: dict, start, safe: set, known: bool) -> dict:
+    distance = {(start, frozenset()): 0}
+    frontier = [(start, frozenset())]
+    while frontier:
+        following = []
+        for pos, keys in frontier:
+            c = at[pos]
+            for dx, dy in [ONEWAY[c]] if c in ONEWAY else STEPS:
+                nxt = (pos[0] + dx, pos[1] + dy)
+                d = at.get(nxt, "#")
+                if d in "#%&~" or (d.isupper() and d not in "SG" and d.lower() not in keys):
                     continue
-                if c.isupper() and c not in "SG" and c.lower() not in keys:
+                if d == ";" and not known and nxt not in safe:
                     continue
-                if c == ";" and not known and not any((nxt[0] + ex, nxt[1] + ey) in reached and cool((nxt[0] + ex, nxt[1] + ey))
-                                        for ex, ey in STEPS):
-                    continue
-                reached.add(nxt)
-                if c.islower():
-                    keys.add(c)
-                changed = True
-    return at, reached
+                state = (nxt, keys | {d} if d.islower() else keys)
+                if state not in distance:
+                    distance[state] = distance[(pos, keys)] + 1
+                    following.append(state)
+        frontier = following
+    return distance
 
 
 def truth(text: str) -> dict:
@@ -126,4 +133,5 @@ def truth(text: str) -> dict:
     at = {(x, y): c for y, row in enumerate(rows) for x, c in enumerate(row)}
     return {"floor": {cell for cell, c in at.items() if c not in "#%&~"},
             "lava": {cell for cell, c in at.items() if c == "~"},
-            "door_key": {cell: c.lower() for cell, c in at.items() if c.isupper() and c not in "SG"}}
+            "door_key": {cell: c.lower() for cell, c in at.items() if c.isupper() and c not in "SG"},
+            "oneway": {cell: NAMES[ONEWAY[c]] for cell, c in at.items() if c in ONEWAY}}

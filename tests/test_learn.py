@@ -24,15 +24,18 @@ def run(text: str, **options):
 
 
 def resolved_unknowns(result) -> int:
-    """The distinct unknowns the tries resolved: each cell tried, each (key, door) a door try covered."""
-    cells, pairs = set(), set()
+    """The distinct unknowns the tries resolved: each cell tried, each (key, door) a door try covered,
+    each way out of a one-way cell tried."""
+    cells, pairs, exits = set(), set(), set()
     for obs in result.observations:
         if obs.kind == "cell":
             cells.add(obs.subject)
         elif obs.kind == "door":
             door, mask = obs.subject
             pairs |= {(k, door) for k in result.letters(mask)}
-    return len(cells) + len(pairs)
+        elif obs.kind == "exit":
+            exits.add(obs.subject)
+    return len(cells) + len(pairs) + len(exits)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -62,11 +65,15 @@ def check_run(text, result):
             assert args in facts["floor"]
         elif pred == "opens":
             assert facts["door_key"][_door_cell(args[1])] in result.letters(args[0])
+        elif pred == "exits":
+            assert facts["oneway"][args[:2]] == args[2]
         else:
             assert args not in facts["lava"]
     assert result.failed_tries <= resolved_unknowns(result)
     seen_cells = [o.subject for o in result.observations if o.kind == "cell"]
     assert len(seen_cells) == len(set(seen_cells))
+    seen_exits = [o.subject for o in result.observations if o.kind == "exit"]
+    assert len(seen_exits) == len(set(seen_exits)), "a one-way cell tried again the same way"
     ruled_out: dict[str, set] = {}
     for obs in (o for o in result.observations if o.kind == "door"):
         door, mask = obs.subject
@@ -93,6 +100,7 @@ def test_generated_worlds_cover_every_kind():
     for char in ",%;&~":
         assert sum(char in text.split("}")[0] for text in texts) >= 30
     assert sum(any(c in "ABCD" for c in text.split("}")[0]) for text in texts) >= 50
+    assert sum(any(c in "^=<>" for c in text.split("}")[0]) for text in texts) >= 60
 
 
 class OpensOnce(Environment):
@@ -224,3 +232,27 @@ def test_worlds_the_learner_cannot_take_are_refused_at_their_place(text, where):
     with pytest.raises(crl.CrlError) as caught:
         crl.api.learn(crl.parse(text))
     assert caught.value.code == "world_error" and str(caught.value).startswith(where)
+
+
+def _repeat_failed_try(result, kind):
+    """`result` with its first failed try of `kind` made again one step later, as a learner that forgot
+    it had tried would: the same observation, once more."""
+    import dataclasses
+
+    failed = next(o for o in result.observations if o.kind == kind and o.outcome in ("wall", "shut"))
+    again = dataclasses.replace(failed, step=failed.step + 1)
+    tried = next(t for t in result.tries if (t.episode, t.step) == (failed.episode, failed.step))
+    result.observations.append(again)
+    result.tries.append(dataclasses.replace(tried, step=again.step))
+    return result
+
+
+@pytest.mark.parametrize("path, kind", [("cells.crl", "cell"), ("doors.crl", "door"), ("oneway.crl", "exit")])
+def test_a_repeated_try_fails_the_check(path, kind):
+    """The check that a try is never repeated (failed tries <= distinct unknowns resolved, each
+    observation new) can fail: it rejects the run with one failed try repeated."""
+    text = (WORLDS / path).read_text()
+    result = run(text)
+    check_run(text, result)
+    with pytest.raises(AssertionError):
+        check_run(text, _repeat_failed_try(result, kind))
