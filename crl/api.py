@@ -768,9 +768,15 @@ def learn(program: Program, *, episodes: int = 50):
     return _learn(hidden_of(program), episodes=episodes)
 
 
-def compare_learner(program: Program, *, seeds: int = 5, episodes: int | None = None):
+def compare_learner(program: Program, *, seeds: int = 5, episodes: int | None = None,
+                    out: str | Path | None = None, label: str = ""):
     """The safe learner, Q-learning over `seeds` and the planner with full knowledge on one hidden world:
-    fatal and invalid actions, tries, moves until the first success and until the optimal plan is known."""
+    fatal and invalid actions, tries, moves until the first success and until the optimal plan is known.
+    With `out`, comparison.json (the rows and the actions per episode) and learner_curves.png (cumulative
+    invalid and fatal actions per episode, the three agents) are written into that folder, their paths
+    in the comparison's `written`; whether they can be is checked before any work."""
+    import json
+
     from crl.planning.learn import compare as _compare, hidden_of
 
     if not isinstance(program, Program):
@@ -778,7 +784,26 @@ def compare_learner(program: Program, *, seeds: int = 5, episodes: int | None = 
     for name, value in (("seeds", seeds), ("episodes", 500 if episodes is None else episodes)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise UsageError(f"compare_learner({name}=...) is a positive integer, got {value!r}")
-    return _compare(hidden_of(program), seeds=seeds, episodes=500 if episodes is None else episodes)
+    if out is not None:
+        from crl.planning.figures import require_matplotlib
+
+        require_matplotlib()
+        out = Path(out)
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"cannot write {out}: it is a file, not a folder",
+                             hint="--out names a folder for comparison.json and the figure")
+    comparison = _compare(hidden_of(program), seeds=seeds, episodes=500 if episodes is None else episodes)
+    comparison.label = label
+    comparison.written = []
+    if out is not None:
+        from crl.planning.figures import learner_curves
+
+        _folder(out)
+        data = {"rows": comparison.rows, "seeds": comparison.seeds, "episodes": comparison.episodes,
+                "per_episode": comparison.per_episode()}
+        write(out / "comparison.json", json.dumps(data, indent=1) + "\n")
+        comparison.written = [out / "comparison.json", learner_curves(comparison, out / "learner_curves.png")]
+    return comparison
 
 
 def learner_table(comparison) -> str:

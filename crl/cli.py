@@ -189,7 +189,10 @@ def cmd_compare(args) -> int:
     if not args.files:
         raise UsageError("compare needs a world file or --minigrid ENV_ID")
     if args.learner:
-        comparison = api.compare_learner(_load(args.files), seeds=args.seeds, episodes=args.episodes)
+        comparison = api.compare_learner(_load(args.files), seeds=args.seeds, episodes=args.episodes,
+                                         out=_output(args.out), label=", ".join(args.files))
+        if comparison.written:
+            print("wrote " + ", ".join(str(p) for p in comparison.written), file=sys.stderr)
         if args.format == "json":
             api.write(None, json.dumps({"rows": comparison.rows, "seeds": comparison.seeds,
                                         "episodes": comparison.episodes}, indent=1) + "\n")

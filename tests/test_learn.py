@@ -256,3 +256,31 @@ def test_a_repeated_try_fails_the_check(path, kind):
     check_run(text, result)
     with pytest.raises(AssertionError):
         check_run(text, _repeat_failed_try(result, kind))
+
+
+def test_compare_learner_writes_the_figure_and_counts_per_episode(tmp_path, capsys):
+    """The per-episode counts the figure draws add up to the table's totals, for all three agents."""
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "figures"
+    assert cli.main(["compare", "--learner", str(WORLDS / "lava.crl"), "--seeds", "2", "--episodes", "40",
+                     "--out", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().err
+    data = json.loads((out / "comparison.json").read_text())
+    assert (out / "learner_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    learner, q, _planner = data["rows"]
+    per = data["per_episode"]
+    assert sum(per["learner"]["invalid"]) == learner["invalid"] and sum(per["learner"]["fatal"]) == 0
+    assert len(per["learner"]["invalid"]) == crl.api.learn(crl.load(WORLDS / "lava.crl")).episodes
+    runs = per["qlearning"]
+    assert len(runs) == 2 and all(len(run["fatal"]) == 40 for run in runs)
+    assert round(sum(sum(run["fatal"]) for run in runs) / 2, 1) == q["fatal"]
+    assert round(sum(sum(run["invalid"]) for run in runs) / 2, 1) == q["invalid"]
+    assert sum(sum(run["fatal"]) for run in runs) > 0  # Q-learning walks into the lava of this world
+
+
+def test_compare_learner_refuses_a_file_as_its_folder(tmp_path):
+    pytest.importorskip("matplotlib")
+    taken = tmp_path / "file"
+    taken.write_text("")
+    with pytest.raises(crl.CrlError):
+        crl.api.compare_learner(crl.load(WORLDS / "lava.crl"), out=taken)

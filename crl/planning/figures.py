@@ -1,6 +1,7 @@
 """Pictures of the experiment: learning curves, and the map beside Q-learning's early wandering.
 
-Owns: `learning_curve`, `map_and_heatmap` and `write_figures` (both, into a folder).
+Owns: `learning_curve`, `map_and_heatmap` and `write_figures` (both, into a folder), and
+`learner_curves` (the safe learner of docs/learning.md against Q-learning and full knowledge).
 Does not own: any number drawn (they come from `experiment.Comparison` and `QResult`), nor
 the text and SVG pictures of a world (`crl.grid.render`).
 
@@ -239,3 +240,50 @@ def write_figures(comparison, world, folder) -> list[Path]:
         map_and_heatmap(world, comparison.planner.path, first.visits, folder / "map_heatmap.png",
                         bumps=first.bumps, episodes=min(first.config.visit_episodes, first.config.episodes)),
     ]
+
+
+def learner_curves(comparison, path) -> Path:
+    """Cumulative invalid and fatal actions against episodes for the safe learner, Q-learning and the
+    planner with full knowledge, on one hidden world (`learn.LearnerComparison`).
+
+    Q-learning is the mean over seeds with a min-max band. The safe learner's curve is solid over the
+    episodes it ran and dashed after: its run ended there, and from then on it executes its final
+    plan, which makes no try. Returns the path written.
+    """
+    Figure, Canvas, _colors = _matplotlib()
+    data = comparison.per_episode()
+    runs = data["qlearning"]
+    episodes = max([comparison.episodes, len(data["learner"]["invalid"]), 1])
+    x = list(range(1, episodes + 1))
+    figure = Figure(figsize=(12, 4.6), layout="constrained")
+    panels = figure.subplots(1, 2)
+    for axes, kind, title in zip(panels, ("invalid", "fatal"), ("cumulative invalid actions (failed tries)",
+                                                                 "cumulative fatal actions")):
+        series = [_band([totals[i] for totals in (_cumulative(run[kind]) for run in runs)]) for i in
+                  range(comparison.episodes)] if runs else []
+        if series:
+            qx = x[:len(series)]
+            axes.fill_between(qx, [s[1] for s in series], [s[2] for s in series], color=_LEARNER, alpha=0.25,
+                              linewidth=0)
+            axes.plot(qx, [s[0] for s in series], color=_LEARNER, linewidth=1.2,
+                      label=f"Q-learning, mean of {len(runs)} seed{'s' * (len(runs) != 1)} (band: min-max)")
+        own = _cumulative(data["learner"][kind])
+        axes.plot(x[:len(own)], own, color=_GOAL, linewidth=2, marker="o", markersize=3,
+                  label=f"safe learner: {own[-1] if own else 0} over {len(own)} episode{'s' * (len(own) != 1)}")
+        if len(own) < episodes:
+            axes.plot([len(own), episodes], [own[-1] if own else 0] * 2, color=_GOAL, linewidth=1.5,
+                      linestyle="--", label="safe learner after its run: the final plan, no try")
+        axes.plot([1, episodes], [0, 0], color=_PLAN, linewidth=2, linestyle=":",
+                  label="planner with full knowledge: 0")
+        axes.set_xscale("log")
+        axes.set_yscale("symlog", linthresh=1)  # zero is drawn, and Q-learning's thousands beside it
+        axes.set_xlim(1, episodes)
+        axes.set_ylim(bottom=0)
+        axes.set_xlabel("episode (log scale)")
+        axes.set_ylabel(f"{kind} actions so far (symmetric log scale)")
+        axes.set_title(title)
+        axes.grid(True, which="major", alpha=0.3)
+        axes.legend(loc="upper left", fontsize=8)
+    name = f" on {comparison.label}" if comparison.label else ""
+    figure.suptitle(f"Safe learner vs Q-learning vs full knowledge{name}")
+    return _save(figure, Canvas, path)

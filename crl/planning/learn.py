@@ -596,6 +596,24 @@ class LearnerComparison:
     rows: list[dict]
     seeds: int
     episodes: int
+    learner: Learning | None = None
+    runs: list = field(default_factory=list)     # Q-learning's runs (QResult), one per seed
+    label: str = ""
+    written: list = field(default_factory=list)  # the files an `out` folder was given (crl.api)
+
+    def per_episode(self) -> dict:
+        """Invalid and fatal actions in each episode: `learner` over its episodes, `qlearning` one list per
+        seed over its episodes; the planner with full knowledge has none in any episode."""
+        learner = self.learner
+        invalid = [0] * learner.episodes
+        for t in learner.tries:
+            invalid[t.episode - 1] += not t.success
+        fatal = [0] * learner.episodes
+        for episode in learner.fatal_episodes:
+            fatal[episode - 1] += 1
+        return {"learner": {"invalid": invalid, "fatal": fatal},
+                "qlearning": [{"invalid": [i - b for i, b in zip(run.invalid, run.blocked)], "fatal": list(run.blocked)}
+                              for run in self.runs]}
 
 
 def compare(hidden: HiddenWorld, *, seeds: int = 5, episodes: int = 500) -> LearnerComparison:
@@ -632,7 +650,7 @@ def compare(hidden: HiddenWorld, *, seeds: int = 5, episodes: int = 500) -> Lear
                  "plan": mean([run.final_length for run in runs]), "precision": None})
     rows.append({"agent": "planner, full knowledge", "fatal": 0, "invalid": 0, "tries": 0,
                  "first_success": optimum, "optimal_known": 0 if planned.solvable else None, "plan": optimum, "precision": None})
-    return LearnerComparison(rows, seeds, episodes)
+    return LearnerComparison(rows, seeds, episodes, learner, runs)
 
 
 def comparison_table(comparison: LearnerComparison) -> str:

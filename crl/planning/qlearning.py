@@ -125,6 +125,7 @@ class QResult:
     bumps: dict[tuple[int, int], int]
     states: int
     seconds: float = field(compare=False)
+    blocked: tuple[int, ...] = ()  # per episode, the invalid moves into cells the world blocks
 
     @property
     def total_invalid(self) -> int:
@@ -165,7 +166,7 @@ def train(world, config: QConfig = QConfig(), *, optimal_length: int | None = No
     eval_limit = max_steps if optimal_length is None else optimal_length
     actions = range(len(MOVE_ORDER))
 
-    steps, invalid, reached, greedy_ok = [], [], [], []
+    steps, invalid, reached, greedy_ok, blocked = [], [], [], [], []
     visits: dict[tuple[int, int], int] = {}
     bumps: dict[tuple[int, int], int] = {}
     why_invalid: dict[str, int] = {}
@@ -176,7 +177,7 @@ def train(world, config: QConfig = QConfig(), *, optimal_length: int | None = No
         state = memo.start
         if watch:
             visits[where[state]] = visits.get(where[state], 0) + 1
-        taken = bumped = 0
+        taken = bumped = into_blocked = 0
         done = at_goal[state]
         while not done and taken < max_steps:
             values = values_of[state]
@@ -197,6 +198,7 @@ def train(world, config: QConfig = QConfig(), *, optimal_length: int | None = No
                 reward = invalid_reward
                 bumped += 1
                 why_invalid[reason] = why_invalid.get(reason, 0) + 1
+                into_blocked += reason == "blocked"
                 if watch:
                     bumps[where[state]] = bumps.get(where[state], 0) + 1
             if at_goal[following]:
@@ -211,6 +213,7 @@ def train(world, config: QConfig = QConfig(), *, optimal_length: int | None = No
                 visits[where[state]] = visits.get(where[state], 0) + 1
         steps.append(taken)
         invalid.append(bumped)
+        blocked.append(into_blocked)
         reached.append(done)
         number = episode + 1
         if number % config.eval_every == 0 or number == config.episodes:
@@ -238,6 +241,7 @@ def train(world, config: QConfig = QConfig(), *, optimal_length: int | None = No
         bumps=bumps,
         states=len(memo.states),
         seconds=time.perf_counter() - began,
+        blocked=tuple(blocked),
     )
 
 
