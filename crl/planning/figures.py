@@ -272,13 +272,13 @@ def learner_curves(comparison, path) -> Path:
                   label=f"safe learner: {own[-1] if own else 0} over {len(own)} episode{'s' * (len(own) != 1)}")
         if len(own) < episodes:
             axes.plot([len(own), episodes], [own[-1] if own else 0] * 2, color=_GOAL, linewidth=1.5,
-                      linestyle="--", label="safe learner after its run: the final plan, no try")
+                      linestyle="--", label="safe learner after its run: no more tries (its final plan, if any)")
         axes.plot([1, episodes], [0, 0], color=_PLAN, linewidth=2, linestyle=":",
                   label="planner with full knowledge: 0")
         axes.set_xscale("log")
         axes.set_yscale("symlog", linthresh=1)  # zero is drawn, and Q-learning's thousands beside it
         axes.set_xlim(1, episodes)
-        axes.set_ylim(bottom=0)
+        axes.set_ylim(0, max(axes.get_ylim()[1], 10))  # a world where no agent fails still has a scale
         axes.set_xlabel("episode (log scale)")
         axes.set_ylabel(f"{kind} actions so far (symmetric log scale)")
         axes.set_title(title)
