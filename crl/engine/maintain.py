@@ -193,6 +193,23 @@ def _apply(rel: Relation, delta: dict[tuple, int]) -> None:
             rel.discard(row)
 
 
+class _Probe:
+    """A probe of compile.py, compiled the first time it is run: most updates run few of a
+    layer's probes, and compiling all of them up front cost about three evaluations from scratch
+    of a small program (benchmarks/learn_maintained.py). It reads the relations as they are when
+    it runs; an index it builds then covers the facts present and follows every later change."""
+
+    __slots__ = ("clause", "along", "relations", "run")
+
+    def __init__(self, clause, along, relations):
+        self.clause, self.along, self.relations, self.run = clause, along, relations, None
+
+    def __call__(self, given, out) -> None:
+        if self.run is None:
+            self.run = compile_probe(self.clause, self.along, self.relations).run
+        self.run(given, out)
+
+
 class _Layer:
     """One layer's ranks, candidates and queue, and the probes its rules compile to.
 
@@ -224,11 +241,11 @@ class _Layer:
         for clause in self.clauses:
             positives = [lit for lit in clause.body if isinstance(lit, n.Atom)]
             self.same[clause.id] = [(k + 1, atom.pred) for k, atom in enumerate(positives) if atom.pred in mine]
-            self.backward[clause.head.pred].append(compile_probe(clause, "head", rels).run)
+            self.backward[clause.head.pred].append(_Probe(clause, "head", rels))
             for i, lit in enumerate(clause.body):
                 if isinstance(lit, (n.Atom, n.Negation)):
                     atom = lit if isinstance(lit, n.Atom) else lit.atom
-                    probe = compile_probe(clause, i, rels).run
+                    probe = _Probe(clause, i, rels)
                     self.forward.setdefault(atom.pred, []).append((clause.head.pred, probe, isinstance(lit, n.Negation)))
 
     @property

@@ -162,7 +162,7 @@ def key_bits(hidden: HiddenWorld) -> dict[str, int]:
 class Knowledge:
     """What the agent knows: the base program and the observations so far; plans with them."""
 
-    def __init__(self, hidden: HiddenWorld, maintained: bool = False):
+    def __init__(self, hidden: HiddenWorld, maintained: bool = True):
         self.hidden = hidden
         self.base = knowledge_program(hidden)
         self.maintained = maintained
@@ -300,9 +300,11 @@ def moves_of(chain: list[tuple[int, int, int]]) -> list[str]:
 
 
 def learn(hidden: HiddenWorld, *, episodes: int = 50, max_moves: int = 20000,
-          environment: Environment | None = None, maintained: bool = False) -> Learning:
+          environment: Environment | None = None, maintained: bool = True) -> Learning:
     """Run episodes of safe trial in `hidden` (or in `environment`, which holds its truth) until the
-    shortest plan is known, nothing is left to try, or the environment contradicts itself."""
+    shortest plan is known, nothing is left to try, or the environment contradicts itself.
+    `maintained`: re-plan the optimistic goal search by repairing the previous one (the new position
+    and observations as a change of its input facts, crl/engine/maintain.py) rather than from scratch."""
     started = time.perf_counter()
     env = environment or Environment(hidden)
     knowledge = Knowledge(hidden, maintained)
