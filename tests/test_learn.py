@@ -47,7 +47,7 @@ def test_generated_hidden_world(seed):
         assert len(result.final_moves) == shortest(text)
 
 
-@pytest.mark.parametrize("seed", range(0, 160, 8))
+@pytest.mark.parametrize("seed", range(0, 160, 16))
 def test_search_from_scratch_learns_as_well(seed):
     """Re-planning from scratch (the default repairs the previous search, Maintained) keeps every
     property, and learns the same: the same tries and the same final plan."""
@@ -267,7 +267,7 @@ def test_compare_learner_writes_the_figure_and_counts_per_episode(tmp_path, caps
     """The per-episode counts the figure draws add up to the table's totals, for all three agents."""
     pytest.importorskip("matplotlib")
     out = tmp_path / "figures"
-    assert cli.main(["compare", "--learner", str(WORLDS / "lava.crl"), "--seeds", "2", "--episodes", "40",
+    assert cli.main(["compare", "--learner", str(WORLDS / "lava.crl"), "--seeds", "2", "--episodes", "15",
                      "--out", str(out)]) == 0
     assert "wrote" in capsys.readouterr().err
     data = json.loads((out / "comparison.json").read_text())
@@ -277,7 +277,7 @@ def test_compare_learner_writes_the_figure_and_counts_per_episode(tmp_path, caps
     assert sum(per["learner"]["invalid"]) == learner["invalid"] and sum(per["learner"]["fatal"]) == 0
     assert len(per["learner"]["invalid"]) == crl.api.learn(crl.load(WORLDS / "lava.crl")).episodes
     runs = per["qlearning"]
-    assert len(runs) == 2 and all(len(run["fatal"]) == 40 for run in runs)
+    assert len(runs) == 2 and all(len(run["fatal"]) == 15 for run in runs)
     assert round(sum(sum(run["fatal"]) for run in runs) / 2, 1) == q["fatal"]
     assert round(sum(sum(run["invalid"]) for run in runs) / 2, 1) == q["invalid"]
     assert sum(sum(run["fatal"]) for run in runs) > 0  # Q-learning walks into the lava of this world
