@@ -289,3 +289,22 @@ def test_compare_learner_refuses_a_file_as_its_folder(tmp_path):
     taken.write_text("")
     with pytest.raises(crl.CrlError):
         crl.api.compare_learner(crl.load(WORLDS / "lava.crl"), out=taken)
+
+
+TRAP = ("grid {\n#######\n#S>%.G#\n#.###.#\n#.....#\n#######\n}\n"
+        'legend ">" oneway_right.\nlegend "%" unknown_wall.\n')
+
+
+def test_a_one_way_trap_ends_only_the_episode():
+    """The short way leaves a one-way cell to the right into a `?` cell that is a wall: the agent is
+    left where no plan leads on (the cell may not be left back to the left), so the episode ends
+    `trapped`, and the next one takes the long way from the start."""
+    result = run(TRAP)
+    check_run(TRAP, result)
+    assert [(t.what, t.outcome) for t in result.tries] == [
+        ("leave the one-way cell (2,1) moving right, then enter the unknown cell (3,1)", "wall"),
+        ("leave the one-way cell (2,1) moving left", "oneway")]
+    assert result.ended == "optimal" and result.episodes == 2 and result.successes == 1
+    assert len(result.final_moves) == shortest(TRAP) == 8
+    learned = {(pred, args) for pred, args, _obs in result.learned()}
+    assert learned == {("exits", (2, 1, "right"))}  # learned, though the final plan does not use it

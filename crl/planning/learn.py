@@ -473,7 +473,8 @@ def hidden_of(program: Program) -> HiddenWorld:
     if own:
         raise WorldError("a hidden world's own rules are read neither by the learner nor by its environment",
                          own[0].span, hint="say what is hidden with the legend of "
-                         "docs/learning.md (unknown_floor, unknown_wall, risky_floor, risky_wall, lava)")
+                         "docs/learning.md (unknown_floor, unknown_wall, risky_floor, risky_wall, lava, "
+                         "oneway_up, oneway_down, oneway_left, oneway_right)")
     return HiddenWorld.of(world, warmth=bool(program.facts.get("warmth")))
 
 
