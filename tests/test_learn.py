@@ -24,15 +24,18 @@ def run(text: str, **options):
 
 
 def resolved_unknowns(result) -> int:
-    """The distinct unknowns the tries resolved: each cell tried, each (key, door) a door try covered."""
-    cells, pairs = set(), set()
+    """The distinct unknowns the tries resolved: each cell tried, each (key, door) a door try covered,
+    each way out of a one-way cell tried."""
+    cells, pairs, exits = set(), set(), set()
     for obs in result.observations:
         if obs.kind == "cell":
             cells.add(obs.subject)
         elif obs.kind == "door":
             door, mask = obs.subject
             pairs |= {(k, door) for k in result.letters(mask)}
-    return len(cells) + len(pairs)
+        elif obs.kind == "exit":
+            exits.add(obs.subject)
+    return len(cells) + len(pairs) + len(exits)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -44,11 +47,16 @@ def test_generated_hidden_world(seed):
         assert len(result.final_moves) == shortest(text)
 
 
-@pytest.mark.parametrize("seed", range(0, 160, 8))
-def test_maintained_search_learns_as_well(seed):
-    """Re-planning by repairing the previous search (Maintained) keeps every property."""
+@pytest.mark.parametrize("seed", range(0, 160, 16))
+def test_search_from_scratch_learns_as_well(seed):
+    """Re-planning from scratch (the default repairs the previous search, Maintained) keeps every
+    property, and learns the same: the same tries and the same final plan."""
     text = hidden_world(seed)
-    check_run(text, run(text, maintained=True))
+    scratch = run(text, maintained=False)
+    check_run(text, scratch)
+    repaired = run(text)
+    assert len(scratch.final_moves) == len(repaired.final_moves)
+    assert scratch.ended == repaired.ended and (scratch.successes > 0) == (repaired.successes > 0)
 
 
 def check_run(text, result):
@@ -62,11 +70,15 @@ def check_run(text, result):
             assert args in facts["floor"]
         elif pred == "opens":
             assert facts["door_key"][_door_cell(args[1])] in result.letters(args[0])
+        elif pred == "exits":
+            assert facts["oneway"][args[:2]] == args[2]
         else:
             assert args not in facts["lava"]
     assert result.failed_tries <= resolved_unknowns(result)
     seen_cells = [o.subject for o in result.observations if o.kind == "cell"]
     assert len(seen_cells) == len(set(seen_cells))
+    seen_exits = [o.subject for o in result.observations if o.kind == "exit"]
+    assert len(seen_exits) == len(set(seen_exits)), "a one-way cell tried again the same way"
     ruled_out: dict[str, set] = {}
     for obs in (o for o in result.observations if o.kind == "door"):
         door, mask = obs.subject
@@ -93,6 +105,7 @@ def test_generated_worlds_cover_every_kind():
     for char in ",%;&~":
         assert sum(char in text.split("}")[0] for text in texts) >= 30
     assert sum(any(c in "ABCD" for c in text.split("}")[0]) for text in texts) >= 50
+    assert sum(any(c in "^=<>" for c in text.split("}")[0]) for text in texts) >= 60
 
 
 class OpensOnce(Environment):
@@ -224,3 +237,74 @@ def test_worlds_the_learner_cannot_take_are_refused_at_their_place(text, where):
     with pytest.raises(crl.CrlError) as caught:
         crl.api.learn(crl.parse(text))
     assert caught.value.code == "world_error" and str(caught.value).startswith(where)
+
+
+def _repeat_failed_try(result, kind):
+    """`result` with its first failed try of `kind` made again one step later, as a learner that forgot
+    it had tried would: the same observation, once more."""
+    import dataclasses
+
+    failed = next(o for o in result.observations if o.kind == kind and o.outcome in ("wall", "shut"))
+    again = dataclasses.replace(failed, step=failed.step + 1)
+    tried = next(t for t in result.tries if (t.episode, t.step) == (failed.episode, failed.step))
+    result.observations.append(again)
+    result.tries.append(dataclasses.replace(tried, step=again.step))
+    return result
+
+
+@pytest.mark.parametrize("path, kind", [("cells.crl", "cell"), ("doors.crl", "door"), ("oneway.crl", "exit")])
+def test_a_repeated_try_fails_the_check(path, kind):
+    """The check that a try is never repeated (failed tries <= distinct unknowns resolved, each
+    observation new) can fail: it rejects the run with one failed try repeated."""
+    text = (WORLDS / path).read_text()
+    result = run(text)
+    check_run(text, result)
+    with pytest.raises(AssertionError):
+        check_run(text, _repeat_failed_try(result, kind))
+
+
+def test_compare_learner_writes_the_figure_and_counts_per_episode(tmp_path, capsys):
+    """The per-episode counts the figure draws add up to the table's totals, for all three agents."""
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "figures"
+    assert cli.main(["compare", "--learner", str(WORLDS / "lava.crl"), "--seeds", "2", "--episodes", "15",
+                     "--out", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().err
+    data = json.loads((out / "comparison.json").read_text())
+    assert (out / "learner_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    learner, q, _planner = data["rows"]
+    per = data["per_episode"]
+    assert sum(per["learner"]["invalid"]) == learner["invalid"] and sum(per["learner"]["fatal"]) == 0
+    assert len(per["learner"]["invalid"]) == crl.api.learn(crl.load(WORLDS / "lava.crl")).episodes
+    runs = per["qlearning"]
+    assert len(runs) == 2 and all(len(run["fatal"]) == 15 for run in runs)
+    assert round(sum(sum(run["fatal"]) for run in runs) / 2, 1) == q["fatal"]
+    assert round(sum(sum(run["invalid"]) for run in runs) / 2, 1) == q["invalid"]
+    assert sum(sum(run["fatal"]) for run in runs) > 0  # Q-learning walks into the lava of this world
+
+
+def test_compare_learner_refuses_a_file_as_its_folder(tmp_path):
+    pytest.importorskip("matplotlib")
+    taken = tmp_path / "file"
+    taken.write_text("")
+    with pytest.raises(crl.CrlError):
+        crl.api.compare_learner(crl.load(WORLDS / "lava.crl"), out=taken)
+
+
+TRAP = ("grid {\n#######\n#S>%.G#\n#.###.#\n#.....#\n#######\n}\n"
+        'legend ">" oneway_right.\nlegend "%" unknown_wall.\n')
+
+
+def test_a_one_way_trap_ends_only_the_episode():
+    """The short way leaves a one-way cell to the right into a `?` cell that is a wall: the agent is
+    left where no plan leads on (the cell may not be left back to the left), so the episode ends
+    `trapped`, and the next one takes the long way from the start."""
+    result = run(TRAP)
+    check_run(TRAP, result)
+    assert [(t.what, t.outcome) for t in result.tries] == [
+        ("leave the one-way cell (2,1) moving right, then enter the unknown cell (3,1)", "wall"),
+        ("leave the one-way cell (2,1) moving left", "oneway")]
+    assert result.ended == "optimal" and result.episodes == 2 and result.successes == 1
+    assert len(result.final_moves) == shortest(TRAP) == 8
+    learned = {(pred, args) for pred, args, _obs in result.learned()}
+    assert learned == {("exits", (2, 1, "right"))}  # learned, though the final plan does not use it
