@@ -29,11 +29,13 @@ class TeamWorld:
     goals: dict[int, set] | None          # None: every agent ends on any G
     codes: set[str] = field(default_factory=set)
     no_move: set = field(default_factory=set)
+    starts: dict[int, tuple] = field(default_factory=dict)  # agents beyond the digits: start_of facts
 
     @property
     def text(self) -> str:
         lines = [f"% generated: {self.kind}", "grid {", self.map, "}"]
         lines += [f"code({c})." for c in sorted(self.codes)]
+        lines += [f"start_of({a}, {x}, {y})." for a, (x, y) in sorted(self.starts.items())]
         for a, cells in sorted((self.goals or {}).items()):
             lines += [f"goal_of({a}, {x}, {y})." for x, y in sorted(cells)]
         lines += [f"no_move({x}, {y}, {d})." for x, y, d in sorted(self.no_move)]
@@ -124,31 +126,38 @@ def _text(grid: list[list[str]]) -> str:
     return "\n".join("".join(row) for row in grid)
 
 
-def crowd(seed: int, size: int, agents: int, keys: int = 0, walls: float = 0.1) -> TeamWorld:
+def crowd(seed: int, size: int, agents: int, keys: int = 0, walls: float = 0.1, codes: int = 0) -> TeamWorld:
     """A square room of `size` x `size` floor cells with scattered walls, `agents` agents, each
-    with its own goal, and `keys` key-and-door pairs dropped on free cells: for the scalable planner.
+    with its own goal, `keys` key-and-door pairs and `codes` terminal-and-code-door pairs dropped
+    on free cells: for the scalable planner. Agents 1-9 are digits in the map, the others `start_of` facts.
 
     >>> w = crowd(1, 8, 5, keys=1)
     >>> sum(c.isdigit() for c in w.map), len(w.goals), w.map.count("a"), w.map.count("A")
     (5, 5, 1, 1)
+    >>> w = crowd(1, 8, 12)
+    >>> sum(c.isdigit() for c in w.map), sorted(w.starts), w.text.count("start_of(")
+    (9, [10, 11, 12], 3)
     """
-    if not 1 <= agents <= 9:
-        raise ValueError("a map has at most 9 agents (digits 1-9)")
     rng = random.Random(seed)
     grid = [["#"] * (size + 2) for _ in range(size + 2)]
     cells = [(x, y) for y in range(1, size + 1) for x in range(1, size + 1)]
     for x, y in cells:
         grid[y][x] = "#" if rng.random() < walls else "."
     free = [c for c in cells if grid[c[1]][c[0]] == "."]
-    if len(free) < 2 * agents + 2 * keys:
+    if len(free) < 2 * agents + 2 * keys + 2 * codes:
         raise ValueError(f"a {size} x {size} room has too few free cells for {agents} agents and {keys} keys")
     rng.shuffle(free)
     take = iter(free)
+    starts = {}
     for a in range(1, agents + 1):
         x, y = next(take)
-        grid[y][x] = str(a)
-    for letter in "abcdefgh"[:keys]:
+        if a <= 9:
+            grid[y][x] = str(a)
+        else:
+            starts[a] = (x, y)
+    letters = "abcdefghijklmnopqrstuvwxyz"[:keys + codes]
+    for letter in letters:
         (kx, ky), (dx, dy) = next(take), next(take)
         grid[ky][kx], grid[dy][dx] = letter, letter.upper()
     goals = {a: {next(take)} for a in range(1, agents + 1)}
-    return TeamWorld("crowd", _text(grid), goals)
+    return TeamWorld("crowd", _text(grid), goals, set(letters[keys:]), starts=starts)

@@ -67,8 +67,12 @@ def _facts_of(kind: str, value: object, cell: Cell) -> list[tuple[str, tuple]]:
     return here
 
 
-def decode(text: str, origin: Span, legend: dict[str, str] | None = None) -> World:
+def decode(text: str, origin: Span, legend: dict[str, str] | None = None,
+           starts: Iterable[tuple[int, Cell, Span | None]] = ()) -> World:
     """The world drawn by `text`, whose first character is at `origin` in its file.
+
+    `starts` are agents' starts given beside the map, `(agent, cell, span)`, from facts
+    `start_of(A, X, Y)`: for teams beyond the nine digits (docs/agents.md).
 
     Lines keep their leading characters and lose trailing whitespace; blank lines before
     the first and after the last map line are dropped; short rows are padded with walls.
@@ -148,8 +152,10 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None) -> Wor
                     keys[cell] = value
                 else:
                     doors[cell] = value
+    for number, cell, span in starts:
+        _add_start(agents, number, cell, span, walls, keys, doors, width, height, spans)
     if agents and start is not None:
-        raise WorldError("the map has both a start `S` and agents", spans[start],
+        raise WorldError("the map has both a start `S` and agents", spans.get(start),
                          hint="draw one start `S` for a single agent, or digits 1-9 for several (docs/agents.md)")
     if agents:
         start = agents[min(agents)]
@@ -160,6 +166,30 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None) -> Wor
     return World(width=width, height=height, walls=frozenset(walls), start=start,
                  goals=frozenset(goals), keys=keys, doors=doors, legend=cells_legend,
                  symbols=legend, spans=spans, rows=tuple(row_spans), drawing=drawing, agents=agents)
+
+
+def _add_start(agents: dict[int, Cell], number: int, cell: Cell, span: Span | None, walls: list[Cell],
+               keys: dict[Cell, str], doors: dict[Cell, str], width: int, height: int,
+               spans: dict[Cell, Span]) -> None:
+    """Agent `number` starts on `cell`, as a `start_of` fact says: a floor cell nobody else starts on."""
+    x, y = cell
+    if type(number) is not int or number < 1:
+        raise WorldError(f"start_of names agent {number!r}: agents are numbered 1, 2, ...", span,
+                         hint="write start_of(A, X, Y) with a whole number A >= 1")
+    if number in agents:
+        raise WorldError(f"agent {number} has two starts", span,
+                         notes=((f"agent {number} also starts here", spans.get(agents[number])),),
+                         hint="give each agent one start: a digit in the map or one start_of fact")
+    if not (0 <= x < width and 0 <= y < height) or cell in walls or cell in doors or cell in keys:
+        raise WorldError(f"agent {number} starts on ({x},{y}), which is not a free floor cell of the map", span,
+                         hint="start agents on `.` or `G` cells")
+    other = next((a for a, c in agents.items() if c == cell), None)
+    if other is not None:
+        raise WorldError(f"agents {other} and {number} both start on ({x},{y})", span,
+                         hint="give each agent its own start cell")
+    agents[number] = cell
+    if span is not None:
+        spans.setdefault(cell, span)
 
 
 def _check_legend(legend: dict[str, str], origin: Span) -> None:

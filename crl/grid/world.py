@@ -84,7 +84,7 @@ class World:
         if not self.agents:
             grid[self.start[1]][self.start[0]] = "S"
         for number, (x, y) in self.agents.items():
-            grid[y][x] = str(number)
+            grid[y][x] = str(number) if number < 10 else "@"
         return tuple("".join(row) for row in grid)
 
     def is_cell(self, cell: Cell) -> bool:

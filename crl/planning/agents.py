@@ -75,6 +75,7 @@ class TeamPlan:
     replay: TeamReplay | None = None
     simulator: TeamSimulator | None = None                 # what the plan was replayed in
     explanation: str = ""
+    planner: str = "centralised"                           # which planner found it: centralised or prioritised
     seconds: float = 0.0
     states: int = 0
 

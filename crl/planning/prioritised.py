@@ -1,21 +1,22 @@
 """Prioritised planning for larger teams: each agent searches its own time-indexed states, with
 what the agents planned before it do given as facts.
 
-Owns: `plan_prioritised(program, order=None) -> TeamPlan`. Agents are planned one by one
-(in `order`, by default 1, 2, ...), each by the engine over crl/grid/timed.crl: states
-`at_t(T, X, Y, M, K)`, one time step per iteration, so the first `timed_goal` derived is the
-agent's earliest arrival that the agents before it leave free. What those agents do becomes
-facts for the next one: the cells they occupy at each time (`busy`; from its arrival on, an
-agent stays on its goal), their moves (`crossing`, against swaps), the doors they opened by
-each time (`open_mask`), the keys they pick up (`claimed_mask`, and `busy` on a key's cell
-until it is picked up, so that nobody takes it first).
+Owns: `plan_prioritised(program, order=None, tries=8, fallback=3) -> TeamPlan`. Agents are
+planned one by one, each by the engine over crl/grid/timed.crl: states `at_t(T, X, Y, M, K)`,
+one time step per iteration, so the first `timed_goal` derived is the agent's earliest arrival
+that the agents before it leave free. What those agents do becomes facts for the next one:
+the cells they occupy at each time (`busy`; from its arrival on, an agent stays on its goal),
+their moves (`crossing`, against swaps), the doors they opened by each time (`open_mask`), the
+keys they pick up (`claimed_mask`, and `busy` on a key's cell until it is picked up, so that
+nobody takes it first), and the tells they can make (`hear`: an agent that stays in place next
+to a cell can tell a code it knows to whoever stands there; it does so if that agent uses it).
 
 Each agent's plan is the proof of its `timed_goal` fact, which checks with `crl check`; those
 facts are its axioms. That the axioms are what the other agents' proofs say is checked here
 (`reservations_match`) and, independently, by replaying the joint plan in the team simulator.
-No tells: knowledge comes only from terminals. The planner is incomplete (an order may fail
-where another succeeds, and where the centralised planner finds a plan); it gives up with an
-explanation naming the agent that found no way.
+Prioritised planning is incomplete: an agent planned early ignores the ones after it. When an
+order fails, the agent that found no way goes first in the next order, up to `tries` orders;
+a team of at most `fallback` agents that no order plans goes to the centralised planner.
 
 Does not own: the per-agent relations (crl/grid/agents.crl), the simulator (crl/grid/team.py).
 """
@@ -30,14 +31,15 @@ from crl.engine import evaluate
 from crl.errors import Source, UsageError
 from crl.grid import DIRECTIONS, MOVES, World
 from crl.grid.team import TeamSimulator
-from crl.planning.agents import TeamPlan, TeamStep, agent_goals, agents_items, codes_of, team_world, with_hooks
+from crl.planning.agents import (MAX_CENTRALISED, TeamPlan, TeamStep, agent_goals, agents_items, codes_of, plan_agents,
+                                 team_world, with_hooks)
 from crl.program import Program, build
 from crl.proof import Proof, extract
 from crl.syntax.parse import parse_text
 
 Cell = tuple[int, int]
 TIMED_NAME = "crl/grid/timed.crl"
-RESERVATIONS = ("me", "horizon", "busy", "crossing", "open_mask", "claimed_mask", "settle")
+RESERVATIONS = ("me", "horizon", "busy", "crossing", "open_mask", "claimed_mask", "settle", "hear")
 """The facts the planner gives each agent's search."""
 
 
@@ -63,11 +65,18 @@ class _Reservations:
     def __init__(self, world: World):
         self.world = world
         self.cells: dict[int, list[Cell]] = {}       # agent -> its cell at each time up to its arrival
+        self.known: dict[int, list[int]] = {}        # agent -> the mask of the codes it knows at each time
         self.opened: dict[int, tuple[int, int]] = {}  # door bit -> (time, agent) first stood on by its key holder
         self.claimed: dict[int, tuple[Cell, int]] = {}  # key bit -> (cell, time picked up)
+        self.tells: dict[tuple[int, int], tuple[int, int]] = {}  # (sender, step) -> (receiver, code bit)
+        self.free = [(x, y) for y in range(world.height) for x in range(world.width) if world.is_cell((x, y))]
 
-    def add(self, agent: int, cells: list[Cell], masks: list[int]) -> None:
+    def add(self, agent: int, proof: Proof) -> None:
+        cells, masks, known, heard = _read(proof)
         self.cells[agent] = cells
+        self.known[agent] = known
+        for t, bit, sender in heard:
+            self.tells[(sender, t)] = (agent, bit)
         bits = self.world.key_bits()
         for t in range(1, len(cells)):
             gained = masks[t] & ~masks[t - 1]
@@ -78,9 +87,9 @@ class _Reservations:
             if door is not None and masks[t] & bits[door]:
                 self.opened.setdefault(bits[door], (t, agent))
 
-    def horizon(self, free_cells: int) -> int:
+    def horizon(self) -> int:
         longest = max((len(c) - 1 for c in self.cells.values()), default=0)
-        return longest + 2 * free_cells
+        return longest + 2 * len(self.free)
 
     def facts(self, agent: int, horizon: int) -> dict[str, set]:
         busy: set = set()
@@ -109,80 +118,110 @@ class _Reservations:
         claimed = 0
         for bit in self.claimed:
             claimed |= bit
-        cells = [(x, y) for y in range(self.world.height) for x in range(self.world.width)
-                 if self.world.is_cell((x, y))]
         return {"me": {(agent,)}, "horizon": {(horizon,)}, "busy": busy, "crossing": crossing,
                 "open_mask": open_mask, "claimed_mask": {(claimed,)},
-                "settle": {(x, y, settle.get((x, y), 0)) for x, y in cells}}
+                "settle": {(x, y, settle.get((x, y), 0)) for x, y in self.free}, "hear": self._hear(horizon)}
+
+    def _hear(self, horizon: int) -> set:
+        """hear(T, X, Y, B, S): in step T agent S stays next to (X, Y), knowing code bit B at T - 1,
+        and tells nobody else then."""
+        out: set = set()
+        for sender, cells in self.cells.items():
+            known, end = self.known[sender], len(cells) - 1
+            if not known[end]:
+                continue
+            for t in range(horizon):
+                mask, here = known[min(t, end)], cells[min(t, end)]
+                if not mask or cells[min(t + 1, end)] != here or (sender, t + 1) in self.tells:
+                    continue
+                near = [cell for cell in _neighbours(here) if self.world.is_cell(cell)]
+                bit = 1
+                while bit <= mask:
+                    if mask & bit:
+                        out.update((t + 1, x, y, bit, sender) for x, y in near)
+                    bit <<= 1
+        return out
 
 
-def plan_prioritised(program: Program, order: list[int] | None = None) -> TeamPlan:
+def plan_prioritised(program: Program, order: list[int] | None = None, tries: int = 8,
+                     fallback: int = 3) -> TeamPlan:
     """A collision-free joint plan found agent by agent; each agent's plan a checked proof.
 
-    With `order`, the agents are planned in that order; without, in the order 1, 2, ..., n,
-    and if that fails, in reverse, then in each rotation of 1..n, until one succeeds.
+    With `order`, the agents are planned in that order only. Without, first in the order 1, 2,
+    ..., n; when an order fails, the agent that found no way goes first in the next (or, if that
+    order was tried, the reverse or a rotation of the last), up to `tries` orders. A team of at
+    most `fallback` agents (at most 4) that no order plans is planned by the centralised planner
+    (`plan_agents`); the result then has its one joint proof and `planner == "centralised"`.
     """
     started = time.perf_counter()
     world = team_world(program, limit=None)
     agents = sorted(world.agents)
-    if order is not None:
-        if sorted(order) != agents:
-            raise UsageError(f"the order {list(order)} must name every agent once: {agents}")
-        orders = [list(order)]
-    else:
-        orders = [agents, agents[::-1]] + [agents[k:] + agents[:k] for k in range(1, len(agents))]
-        orders = [o for i, o in enumerate(orders) if o not in orders[:i]]
+    if order is not None and sorted(order) != agents:
+        raise UsageError(f"the order {list(order)} must name every agent once: {agents}")
     timed = timed_program(program)
-    states = tried = 0
-    for attempt in orders:
-        result = _plan_in_order(program, world, timed, attempt)
+    attempt = list(order) if order is not None else agents
+    tried: list[list[int]] = []
+    states = 0
+    while True:
+        result, failed = _plan_in_order(program, world, timed, attempt)
         states += result.states
-        tried += 1
-        if result.solvable or "has no goal" in result.explanation:  # no order gives a goal
+        tried.append(attempt)
+        if result.solvable or failed is None or order is not None or len(tried) >= tries:
             break
-    if not result.solvable and tried > 1:
-        result.explanation += f" (tried {tried} orders)"
+        ahead = [failed] + [a for a in attempt if a != failed]
+        options = [ahead, attempt[::-1]] + [attempt[k:] + attempt[:k] for k in range(1, len(attempt))]
+        attempt = next((o for o in options if o not in tried), None)
+        if attempt is None:
+            break
+    if not result.solvable and len(tried) > 1:
+        result.explanation += f" (tried {len(tried)} orders)"
+    if not result.solvable and failed is not None and len(agents) <= min(fallback, MAX_CENTRALISED):
+        central = plan_agents(program)
+        if central.solvable:
+            central.explanation = result.explanation + "; planned by the centralised planner instead"
+        central.states += states
+        central.seconds = time.perf_counter() - started
+        return central
     result.states, result.seconds = states, time.perf_counter() - started
-    result.order = attempt
+    result.order = tried[-1]
     return result
 
 
-def _plan_in_order(program: Program, world: World, timed: Program, order: list[int]) -> TeamPlan:
+def _plan_in_order(program: Program, world: World, timed: Program, order: list[int]) -> tuple[TeamPlan, int | None]:
+    """The plan in `order`, or no plan and the agent that found no way (None if no order can help)."""
     codes = codes_of(program)
-    free = sum(1 for y in range(world.height) for x in range(world.width) if world.is_cell((x, y)))
     plans = _Reservations(world)
     proofs: dict[int, Proof] = {}
     states = 0
     model = None
     for agent in order:
-        horizon = plans.horizon(free)
+        horizon = plans.horizon()
         given = plans.facts(agent, horizon)
         searched = timed.with_facts({pred: (rows, timed.facts.get(pred, set())) for pred, rows in given.items()})
         model = evaluate(searched, goals=["timed_goal"], stop_when="timed_goal")
         states += model.count("at_t")
         goals = model.facts("timed_goal")
         if not goals and not any(row[0] == agent for row in model.facts("agent_goal")):
-            result = TeamPlan(world, False, explanation=f"agent {agent} has no goal (no G in the map, "
-                              f"no goal_of({agent}, X, Y))")
+            result = TeamPlan(world, False, planner="prioritised", explanation=f"agent {agent} has no goal (no G in "
+                              f"the map, no goal_of({agent}, X, Y))")
             result.states = states
-            return result
+            return result, None
         if not goals:
-            result = TeamPlan(world, False, explanation=f"prioritised planning (order {', '.join(map(str, order))}) "
-                              f"found no way for agent {agent} around the agents planned before it "
-                              f"within {horizon} steps; the centralised planner may still find a joint plan")
+            result = TeamPlan(world, False, planner="prioritised",
+                              explanation=f"prioritised planning (order {', '.join(map(str, order))}) found no way "
+                              f"for agent {agent} around the agents planned before it within {horizon} steps")
             result.states = states
-            return result
+            return result, agent
         proof = extract(model, "timed_goal", min(goals))
         proofs[agent] = proof
-        cells, masks = _read(proof)
-        plans.add(agent, cells, masks)
-    result = _team_plan(world, plans, proofs, order)
+        plans.add(agent, proof)
+    result = _team_plan(world, plans, proofs, order, codes)
     result.states = states
     hooks = with_hooks(world, model)
     result.world = hooks
     result.simulator = TeamSimulator(hooks, codes=codes, goals=agent_goals(model, len(world.agents)))
     result.replay = result.simulator.replay(result.actions())
-    return result
+    return result, None
 
 
 def _chain(proof: Proof) -> list[int]:
@@ -195,53 +234,88 @@ def _chain(proof: Proof) -> list[int]:
     return chain
 
 
-def _read(proof: Proof) -> tuple[list[Cell], list[int]]:
-    """The cells and key masks of an agent's proof, time 0 first."""
+def _read(proof: Proof) -> tuple[list[Cell], list[int], list[int], list[tuple[int, int, int]]]:
+    """An agent's proof, time 0 first: its cells, key masks and code masks, and the tells it
+    heard, `(step, code bit, sender)`, read off the `hear` premises of its steps."""
     nodes = proof.nodes
     chain = _chain(proof)
-    return [tuple(nodes[i].args[1:3]) for i in chain], [nodes[i].args[3] for i in chain]
+    heard = []
+    for i in chain[1:]:
+        for p in nodes[i].premises:
+            if nodes[p].pred == "hear":
+                t, _, _, bit, sender = nodes[p].args
+                heard.append((t, bit, sender))
+    return ([tuple(nodes[i].args[1:3]) for i in chain], [nodes[i].args[3] for i in chain],
+            [nodes[i].args[4] for i in chain], heard)
 
 
-def _team_plan(world: World, plans: _Reservations, proofs: dict[int, Proof], order: list[int]) -> TeamPlan:
+def _team_plan(world: World, plans: _Reservations, proofs: dict[int, Proof], order: list[int],
+               codes: set[str]) -> TeamPlan:
     makespan = max(len(cells) - 1 for cells in plans.cells.values())
+    letters = {bit: letter for letter, bit in world.key_bits().items()}
+    learnt: dict[tuple[int, str], str] = {}  # (agent, code) -> how it came to know it
     timelines: dict[int, list[TeamStep]] = {}
     paths: dict[int, list[Cell]] = {}
-    for agent in sorted(plans.cells):
+    costs: dict[int, int] = {}
+    for agent in order:  # a sender is planned before its receivers: its knowledge is read first
         cells = plans.cells[agent] + [plans.cells[agent][-1]] * (makespan + 1 - len(plans.cells[agent]))
         paths[agent] = cells
-        before = [a for a in order[:order.index(agent)]]
+        before = order[:order.index(agent)]
         chain = _chain(proofs[agent])
         states = [proofs[agent].nodes[i].args for i in chain]
+        heard = {t: (bit, sender) for (sender, t), (receiver, bit) in plans.tells.items() if receiver == agent}
+        told = {t: (receiver, bit) for (sender, t), (receiver, bit) in plans.tells.items() if sender == agent}
         steps = []
         for t in range(1, makespan + 1):
             move = DIRECTIONS.get((cells[t][0] - cells[t - 1][0], cells[t][1] - cells[t - 1][1]), "wait")
-            if t >= len(chain):
-                steps.append(TeamStep(t, agent, move, cells[t], "waits, done", chain[-1]))
+            node = chain[min(t, len(chain) - 1)]
+            if t in told:
+                receiver, bit = told[t]
+                steps.append(TeamStep(t, agent, f"tell {receiver} {letters[bit]}", cells[t],
+                                      f"tells agent {receiver} code {letters[bit]} "
+                                      f"({learnt.get((agent, letters[bit]), 'not known to it')})",
+                                      node))
                 continue
+            if t >= len(chain):
+                steps.append(TeamStep(t, agent, move, cells[t], "waits, done", node))
+                continue
+            parts = []
+            if t in heard:
+                bit, sender = heard[t]
+                source = learnt.get((sender, letters[bit]), "not known to it")
+                who = "who " + source.replace("read at", "read it at", 1).replace("received from",
+                                                                                   "received it from", 1)
+                parts.append(f"receives code {letters[bit]} from agent {sender} ({who})")
+                learnt[(agent, letters[bit])] = f"received from agent {sender} at t={t} ({who})"
             if move == "wait":
                 blockers = [a for a in before if plans.cells[a][min(t, len(plans.cells[a]) - 1)]
                             in _neighbours(cells[t])]
-                reason = "waits" + (f" for agent {', '.join(map(str, blockers))}" if blockers else "")
+                parts.append("waits" + (f" for agent {', '.join(map(str, blockers))}" if blockers else ""))
             else:
-                reason = _reason(world, plans, cells[t], states[t - 1], states[t])
+                parts.append(_reason(world, plans, agent, cells[t], states[t - 1], states[t], t, learnt, codes))
+            reason = "; ".join(p for p in parts if p)
             if t == len(chain) - 1:
                 reason += "; reaches its goal, done: stays on it"
             steps.append(TeamStep(t, agent, move, cells[t], reason, chain[t]))
         timelines[agent] = steps
-    costs = {a: len(c) - 1 for a, c in sorted(plans.cells.items())}
+        costs[agent] = max([len(plans.cells[agent]) - 1] + list(told))
+    timelines = dict(sorted(timelines.items()))
+    paths = dict(sorted(paths.items()))
+    costs = dict(sorted(costs.items()))
     return TeamPlan(world, True, timelines=timelines, paths=paths, makespan=makespan,
-                    sum_of_costs=sum(costs.values()), costs=costs, proofs=proofs)
+                    sum_of_costs=sum(costs.values()), costs=costs, proofs=proofs, planner="prioritised")
 
 
-def _reason(world: World, plans: _Reservations, here: Cell, before: tuple, after: tuple) -> str:
+def _reason(world: World, plans: _Reservations, agent: int, here: Cell, before: tuple, after: tuple, t: int,
+            learnt: dict, codes: set[str]) -> str:
     """Why an agent may step onto `here` (its `at_t` states before and after), and what it gains there."""
     bits = world.key_bits()
     parts = []
     door = world.doors.get(here)
     if door is not None:
         bit = bits[door]
-        if before[4] & bit:
-            parts.append(f"code door {door.upper()}: knows code {door}")
+        if door in codes:
+            parts.append(f"code door {door.upper()}: knows code {door}, {learnt.get((agent, door), 'from nowhere')}")
         elif before[3] & bit:
             parts.append(f"door {door.upper()}: holds key {door}")
         elif bit in plans.opened:
@@ -250,7 +324,8 @@ def _reason(world: World, plans: _Reservations, here: Cell, before: tuple, after
     for letter, bit in sorted(bits.items()):
         if after[3] & bit and not before[3] & bit:
             parts.append(f"picks up key {letter}")
-        if after[4] & bit and not before[4] & bit:
+        if after[4] & bit and not before[4] & bit and (agent, letter) not in learnt:
+            learnt[(agent, letter)] = f"read at t={t}"
             parts.append(f"reads code {letter} on the terminal")
     return "; ".join(parts) or "floor"
 
@@ -263,21 +338,20 @@ def reservations_match(result: TeamPlan, order: list[int] | None = None) -> bool
     """Whether each agent's proof assumed of the agents before it exactly what their proofs say.
 
     The facts a proof relies on are its axioms and, for the negated `busy` and `crossing`, the
-    extensions it embeds; each must be what the agents before it do.
+    extensions it embeds; each must be what the agents before it do. A `hear` axiom is a tell
+    whose sender, planned before, knows the code and stays next to the receiver in its proof.
     """
     world = result.world
     order = list(order) if order is not None else sorted(world.agents)
-    free = sum(1 for y in range(world.height) for x in range(world.width) if world.is_cell((x, y)))
     plans = _Reservations(world)
     for agent in order:
         data = result.proofs[agent].to_json()
-        given = plans.facts(agent, plans.horizon(free))
+        given = plans.facts(agent, plans.horizon())
         for fact in data["axioms"]:
             if fact["pred"] in given and tuple(fact["args"]) not in given[fact["pred"]]:
                 return False
         for pred in ("busy", "crossing"):
             if {tuple(row) for row in data["extensions"].get(pred, [])} != given[pred]:
                 return False
-        cells, masks = _read(result.proofs[agent])
-        plans.add(agent, cells, masks)
+        plans.add(agent, result.proofs[agent])
     return True

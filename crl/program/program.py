@@ -196,7 +196,7 @@ def build(items: list[n.Item], source: str = "inline") -> Program:
     if grids:
         _no_clash(items)
         items = _dynamics_items() + items
-        world, grid_facts = _decode_grid(grids[0], legends, _mentioned(items))
+        world, grid_facts = _decode_grid(grids[0], legends, _mentioned(items), _starts(items))
     elif legends:
         raise WorldError("a legend entry needs a grid block in the same program", legends[0].span)
 
@@ -358,7 +358,24 @@ def _mentioned(items: list[n.Item]) -> set[str]:
     return out
 
 
-def _decode_grid(block: n.GridBlock, legends: list[n.Legend], mentioned: set[str]):
+def _starts(items: list[n.Item]) -> list[tuple[object, tuple, Span | None]]:
+    """The agents' starts the program's facts `start_of(A, X, Y)` give beside the map (docs/agents.md)."""
+    rows = []
+    for item in items:
+        if isinstance(item, n.Rule) and not item.body and item.head.pred == "start_of" and item.head.arity == 3:
+            rows.append((fold_fact(item), item.head.span))
+        elif isinstance(item, Written) and item.pred == "start_of":  # a rebuilt program keeps its facts folded
+            rows += [(row, item.span) for row in sorted(item.rows, key=repr) if len(row) == 3]
+    out = []
+    for (number, x, y), span in rows:
+        if type(x) is not int or type(y) is not int:
+            raise WorldError(f"start_of({number}, {x}, {y}) needs a cell of whole numbers", span,
+                             hint="write start_of(A, X, Y), X the column and Y the row from 0")
+        out.append((number, (x, y), span))
+    return out
+
+
+def _decode_grid(block: n.GridBlock, legends: list[n.Legend], mentioned: set[str], starts=()):
     """The world of a grid block, and the grid facts of the predicates the program mentions.
 
     Facts nobody mentions (on a large map, `wall` and `cell` are most of them) would only
@@ -378,7 +395,7 @@ def _decode_grid(block: n.GridBlock, legends: list[n.Legend], mentioned: set[str
         first[entry.char] = entry
         legend[entry.char] = entry.pred
     try:
-        world = grid.decode(block.text, block.origin, legend)
+        world = grid.decode(block.text, block.origin, legend, starts)
     except WorldError as exc:
         entry = next((e for e in legends if e.char in exc.message or e.pred in exc.message), None)
         if entry is None or "legend" not in exc.message:

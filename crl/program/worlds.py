@@ -88,7 +88,7 @@ class Worlds:
         """The input facts of the uncertain predicates in world `index` (one_of facts, and the grid's
         facts when cells are uncertain), and the world's map (a `crl.grid.World`, or None)."""
         from crl.program.clauses import fold_fact
-        from crl.program.program import _decode_grid, _dynamics_items, _mentioned
+        from crl.program.program import _decode_grid, _dynamics_items, _mentioned, _starts
 
         items = self.items(index)
         preds = {fact.head.pred for c in self.options for alt in c.facts for fact in alt}
@@ -100,7 +100,7 @@ class Worlds:
         world = None
         if grids:
             legends = [item for item in items if isinstance(item, n.Legend)]
-            world, rows = _decode_grid(grids[0], legends, _mentioned(_dynamics_items() + items))
+            world, rows = _decode_grid(grids[0], legends, _mentioned(_dynamics_items() + items), _starts(items))
             if any(c.cell is not None for c in self.options):
                 for pred, found in rows.items():
                     out.setdefault(pred, set()).update(found)
