@@ -12,7 +12,7 @@ import crl
 from crl.errors import WorldError
 from crl.grid import facts
 from crl.grid.team import TeamSimulator
-from crl.planning.agents import agents_items, joint_rules, plan_agents, team_program
+from crl.planning.agents import agent_goals, agents_items, joint_rules, plan_agents, pruning_facts, team_program
 from crl.program import build
 from crl.proof import extract
 from crl.proof.extract import instantiate
@@ -114,9 +114,13 @@ def _forge(program, old: str, new: str):
     items = list(program.items) + list(agents_items()) + list(parse_text(text.replace(old, new), "forged").items)
     forged = build(items, program.source)
     forged.add_facts("cost_bound", [(n * 20,)])
+    goals = agent_goals(crl.evaluate(forged, goals=["agent_goal"]), n)
+    pruning = pruning_facts(program.world, goals, 20)
+    for pred, rows in pruning.items():
+        forged.add_facts(pred, sorted(rows))
     model = crl.evaluate(forged, goals=["team_goal"], stop_when="team_goal")
     data = extract(model, "team_goal", min(model.facts("team_goal"))).to_json()
-    real = team_program(program, True, n * 20)
+    real = team_program(program, True, n * 20, pruning)
     changed = {rule.id for rule, fake in zip(real.rules, forged.rules) if rule.text != fake.text}
     for node in data["nodes"]:
         if node.get("rule") in changed:

@@ -94,7 +94,7 @@ def _state(n: int, suffix: str, costs: bool, done: dict[int, str] | None = None)
         if done and i in done and costs:
             vs[-1] = done[i]
         names += vs
-    names += [f"O{suffix}"] + ([f"C{suffix}"] if costs else [])
+    names += [f"O{suffix}"] + ([f"C{suffix}", f"T{suffix}"] if costs else [])
     return f"js({', '.join(names)})"
 
 
@@ -137,10 +137,14 @@ def _step_rule(n: int, costs: bool, tell: tuple[int, int] | None) -> str:
     head = [v for i in range(1, n + 1) for v in heads[i]] + ["On"]
     if costs:
         body.append(f"Cn = C + {n} - " + " - ".join(f"F{i}" for i in range(1, n + 1) if i != sender))
-        body.append("cost_bound(Bound)")
-        # Every agent not done after the step costs at least one more step.
-        body.append(f"Cn + {n} - " + " - ".join(f"F{i}n" for i in range(1, n + 1)) + " <= Bound")
-        head.append("Cn")
+        body += ["Tn = T + 1", "cost_bound(Bound)", "makespan_bound(Last)"]
+        # Pruning only (docs/agents.md): an agent not done after the step needs at least D more
+        # steps to its goal, all by the least makespan, and costs at least W = max(1, D) more.
+        for i in range(1, n + 1):
+            body.append(f"goal_rest({i}, {where[i][0]}, {where[i][1]}, {heads[i][4]}, G{i}, W{i})")
+            body.append(f"Tn + G{i} <= Last")
+        body.append("Cn + " + " + ".join(f"W{i}" for i in range(1, n + 1)) + " <= Bound")
+        head += ["Cn", "Tn"]
     return f"js({', '.join(head)}) :- {', '.join(body)}."
 
 
@@ -155,7 +159,7 @@ def joint_rules(n: int, costs: bool) -> str:
     lines = [f"% The joint steps of a team of {n} agents" + (", with done flags and costs." if costs else ".")]
     starts = ", ".join(f"agent_start({i}, X{i}, Y{i}, {f'F{i}' if costs else 0})" for i in range(1, n + 1))
     if costs:
-        state = ", ".join(f"X{i}, Y{i}, 0, 0, F{i}" for i in range(1, n + 1)) + ", 0, 0"
+        state = ", ".join(f"X{i}, Y{i}, 0, 0, F{i}" for i in range(1, n + 1)) + ", 0, 0, 0"
     else:
         state = ", ".join(f"X{i}, Y{i}, 0, 0" for i in range(1, n + 1)) + ", 0"
     lines.append(f"js({state}) :- {starts}.")
@@ -165,7 +169,7 @@ def joint_rules(n: int, costs: bool) -> str:
             if s != r:
                 lines.append(_step_rule(n, costs, (s, r)))
     if costs:
-        lines.append(f"team_goal(C) :- {_state(n, '', True, {i: '1' for i in range(1, n + 1)})}.")
+        lines.append(f"team_goal(C) :- {_state(n, '', True, {i: '1' for i in range(1, n + 1)})[:-2]}_).")
     else:
         goals = ", ".join(f"agent_goal({i}, X{i}, Y{i})" for i in range(1, n + 1))
         lines.append(f"team_goal :- {_state(n, '', False)}, {goals}.")
@@ -186,8 +190,9 @@ def joint_items(n: int, costs: bool) -> tuple:
     return parse_text(text, Source(f"<joint steps of {n} agents{' with costs' if costs else ''}>", text)).items
 
 
-def team_program(program: Program, costs: bool, bound: int = 0) -> Program:
-    """The world's program with the team dynamics added: per-agent relations and joint steps."""
+def team_program(program: Program, costs: bool, bound: int = 0, pruning: dict[str, set] | None = None) -> Program:
+    """The world's program with the team dynamics added: per-agent relations and joint steps;
+    with `costs`, the facts `cost_bound(bound)` and the pruning facts `makespan_bound`, `goal_rest`."""
     world = team_world(program)
     if program.items is None:
         raise UsageError("the program was not built from parsed items; load it with crl.load or crl.parse")
@@ -196,7 +201,36 @@ def team_program(program: Program, costs: bool, bound: int = 0) -> Program:
     team.world = program.world
     if costs:
         team.add_facts("cost_bound", [(bound,)])
+        for pred in PRUNING:
+            team.add_facts(pred, sorted((pruning or {}).get(pred, ())))
     return team
+
+
+PRUNING = ("makespan_bound", "goal_rest")
+"""The facts that only prune the second search: a proof's claim does not depend on them."""
+
+
+def pruning_facts(world: World, goals: dict[int, frozenset[Cell]], makespan: int) -> dict[str, set]:
+    """`makespan_bound(T)` and, per agent, `goal_rest(A, X, Y, F, D, R)`: D the distance from (X, Y)
+    to the agent's nearest goal on the map without doors, keys or hooks (a lower bound of the steps
+    it needs, so that pruning with it keeps every plan of makespan T), R = max(1, D) when it is not
+    done (F = 0), and D = R = 0 on a goal when it is (F = 1)."""
+    from collections import deque
+
+    rest: set = set()
+    for agent, cells in goals.items():
+        dist = {cell: 0 for cell in cells}
+        queue = deque(cells)
+        while queue:
+            x, y = queue.popleft()
+            for dx, dy in MOVES.values():
+                nxt = (x + dx, y + dy)
+                if nxt not in dist and world.is_cell(nxt):
+                    dist[nxt] = dist[(x, y)] + 1
+                    queue.append(nxt)
+        rest.update((agent, x, y, 0, d, max(1, d)) for (x, y), d in dist.items())
+        rest.update((agent, x, y, 1, 0, 0) for x, y in cells)
+    return {"makespan_bound": {(makespan,)}, "goal_rest": rest}
 
 
 def checked_program(program: Program, proof) -> Program:
@@ -209,7 +243,9 @@ def checked_program(program: Program, proof) -> Program:
     axioms = data.get("axioms") if isinstance(data, dict) else None
     bounds = [fact.get("args") for fact in axioms or () if isinstance(fact, dict) and fact.get("pred") == "cost_bound"]
     bound = bounds[0][0] if len(bounds) == 1 and isinstance(bounds[0], list) and len(bounds[0]) == 1 else 0
-    return team_program(program, True, bound if type(bound) is int else 0)
+    pruning = {pred: {tuple(fact["args"]) for fact in axioms or () if isinstance(fact, dict)
+                      and fact.get("pred") == pred and isinstance(fact.get("args"), list)} for pred in PRUNING}
+    return team_program(program, True, bound if type(bound) is int else 0, pruning)
 
 
 def team_world(program: Program, limit: int | None = MAX_CENTRALISED) -> World:
@@ -239,31 +275,63 @@ def codes_of(program: Program) -> set[str]:
     return {k for (k,) in program.facts.get("code", set())}
 
 
+DEEPEN = 3
+"""How many makespans above the lower bound the planner tries with the pruned search alone."""
+
+
 def plan_agents(program: Program) -> TeamPlan:
-    """The joint plan of least makespan (then least sum of costs) of a world with agents, with its proof."""
+    """The joint plan of least makespan (then least sum of costs) of a world with agents, with its proof.
+
+    First the pruned search with costs alone (`makespan_bound(L)`) for L from the largest
+    distance of an agent to its goal up to DEEPEN above it: the first L with a plan is the least
+    makespan. If none, the search without costs finds the least makespan (or that there is none)
+    and a bound on the sum of costs, and the pruned search runs once more with those.
+    """
     started = time.perf_counter()
     world = team_world(program)
     n = len(world.agents)
-    reach = evaluate(team_program(program, False), goals=["team_goal"], stop_when="team_goal")
-    if not reach.facts("team_goal"):
-        result = TeamPlan(world, False, explanation=explain_unsolvable(world, reach, n, codes_of(program)))
-        result.states = reach.count("js")
-        result.seconds = time.perf_counter() - started
-        return result
-    bound = sum_of_costs(extract(reach, "team_goal", ()), n)
-    team = team_program(program, True, bound)
-    model = evaluate(team, goals=["team_goal"], stop_when="team_goal")
+    codes = codes_of(program)
+    states = 0
+    goals = agent_goals(evaluate(team_program(program, True), goals=["agent_goal"]), n)
+    lower = _lower_bound(world, goals)
+    model = None
+    for last in range(lower, lower + DEEPEN + 1) if lower is not None else ():
+        team = team_program(program, True, n * last, pruning_facts(world, goals, last))
+        model = evaluate(team, goals=["team_goal"], stop_when="team_goal")
+        states += model.count("js")
+        if model.facts("team_goal"):
+            break
+    if model is None or not model.facts("team_goal"):
+        reach = evaluate(team_program(program, False), goals=["team_goal"], stop_when="team_goal")
+        states += reach.count("js")
+        if not reach.facts("team_goal"):
+            result = TeamPlan(world, False, explanation=explain_unsolvable(world, reach, n, codes))
+            result.states = states
+            result.seconds = time.perf_counter() - started
+            return result
+        first = extract(reach, "team_goal", ())
+        team = team_program(program, True, sum_of_costs(first, n), pruning_facts(world, goals, len(_chain(first)) - 1))
+        model = evaluate(team, goals=["team_goal"], stop_when="team_goal")
+        states += model.count("js")
     costs = sorted(model.facts("team_goal"))
     proof = extract(model, "team_goal", costs[0])
-    result = read_team_plan(world, proof, n, codes_of(program))
+    result = read_team_plan(world, proof, n, codes)
     result.program = team
-    result.states = reach.count("js") + model.count("js")
+    result.states = states
     hooked = with_hooks(world, model)
-    result.simulator = TeamSimulator(hooked, codes=codes_of(program), goals=agent_goals(model, n))
+    result.simulator = TeamSimulator(hooked, codes=codes, goals=agent_goals(model, n))
     result.replay = result.simulator.replay(result.actions())
     result.world = hooked
     result.seconds = time.perf_counter() - started
     return result
+
+
+def _lower_bound(world: World, goals: dict[int, frozenset[Cell]]) -> int | None:
+    """The largest distance of an agent's start to its goals on the map without doors (None: some agent has none)."""
+    rest = pruning_facts(world, goals, 0)["goal_rest"]
+    dist = {(a, x, y): d for a, x, y, f, d, _ in rest if f == 0}
+    found = [dist.get((a, *cell)) for a, cell in world.agents.items()]
+    return None if None in found else max(found, default=0)
 
 
 def _chain(proof: Proof) -> list[int]:
