@@ -297,3 +297,13 @@ def test_a_code_relayed_over_two_hops_names_both():
     door = next(s for s in plan.timelines[3] if s.to == (4, 3))
     assert re.search(r"received from agent 2 at t=\d+ \(who received it from agent 1 at t=\d+ "
                      r"\(who read it at t=\d+\)\)", door.reason)
+
+
+@pytest.mark.parametrize("seed, size, agents, keys", [(1, 7, 2, 1), (2, 8, 2, 2), (3, 5, 3, 1)])
+def test_larger_rooms_with_slack_match_the_independent_search(seed, size, agents, keys):
+    """Rooms where agents have slack: the pruned searches (goal distances, the least makespan,
+    a bound from a quick prioritised plan) keep the optimum."""
+    from agentgen import crowd
+
+    w = crowd(seed, size, agents, keys, codes=1)
+    _agreed(plan_agents(crl.parse(w.text, "crowd.crl")), solve(w.map, w.goals, w.codes, (), w.no_move))

@@ -295,11 +295,17 @@ def plan_agents(program: Program) -> TeamPlan:
     goals = agent_goals(evaluate(team_program(program, True), goals=["agent_goal"]), n)
     lower = _lower_bound(world, goals)
     model = None
+    known = _known_plan(program) if lower is not None and n > 1 else None
     for last in range(lower, lower + DEEPEN + 1) if lower is not None else ():
-        team = team_program(program, True, n * last, pruning_facts(world, goals, last))
-        model = evaluate(team, goals=["team_goal"], stop_when="team_goal")
-        states += model.count("js")
-        if model.facts("team_goal"):
+        # A plan of makespan `last` known, its sum of costs bounds the search; else n * last does.
+        bounds = ([known[1]] if known and known[0] == last else []) + [n * last]
+        for bound in bounds:
+            team = team_program(program, True, bound, pruning_facts(world, goals, last))
+            model = evaluate(team, goals=["team_goal"], stop_when="team_goal")
+            states += model.count("js")
+            if model.facts("team_goal"):
+                break
+        if model.facts("team_goal") or (known and known[0] <= last):
             break
     if model is None or not model.facts("team_goal"):
         reach = evaluate(team_program(program, False), goals=["team_goal"], stop_when="team_goal")
@@ -324,6 +330,19 @@ def plan_agents(program: Program) -> TeamPlan:
     result.world = hooked
     result.seconds = time.perf_counter() - started
     return result
+
+
+def _known_plan(program: Program) -> tuple[int, int] | None:
+    """The makespan and sum of costs of a plan the prioritised planner finds quickly (in two orders), if any.
+
+    Only a bound: a plan of least makespan is at most that long, and the least sum of costs of plans of
+    that makespan at most that. (Should the plan not be one of the joint steps, e.g. two tells in one
+    step, the search with its bound finds nothing, and the planner searches again without it.)
+    """
+    from crl.planning.prioritised import plan_prioritised
+
+    quick = plan_prioritised(program, tries=2, fallback=0)
+    return (quick.makespan, quick.sum_of_costs) if quick.solvable else None
 
 
 def _lower_bound(world: World, goals: dict[int, frozenset[Cell]]) -> int | None:
