@@ -8,9 +8,12 @@ Run from the repository root:
     python benchmarks/agents.py --json out.json
 
 Worlds are `tests/agentgen.py`'s crowds (a square room, 10% walls, each agent its own goal,
-key-and-door pairs as given, 1 by default), seeds 0..2, median of the three. "states" counts the
-states the engine derived (joint states for the centralised planner, time-indexed states of
-all agents for the prioritised one); "peak MB" is tracemalloc's peak for one plan.
+key-and-door pairs as given, 1 by default; agents beyond 9 as start_of facts), seeds 0..2,
+median of the three, and open rooms the agents cross from the left column to the right one
+(`--crossing`). "states" counts the states the engine derived (joint states for the
+centralised planner, time-indexed states of all agents for the prioritised one); "peak MB" is
+tracemalloc's peak for one plan. The gap compares the two planners where both run: the
+generated test worlds (2-3 agents) and the crowds of the centralised table.
 """
 
 from __future__ import annotations
@@ -33,15 +36,34 @@ from crl.planning.prioritised import plan_prioritised  # noqa: E402
 
 from agentgen import crowd, world  # noqa: E402
 
-CENTRALISED = [(4, 2), (6, 2), (8, 2), (10, 2), (4, 3), (5, 3)]
-PRIORITISED = [(8, 2), (8, 5), (16, 2), (16, 5), (16, 9), (32, 2), (32, 5), (32, 9)]
-QUICK = {"centralised": [(4, 2), (6, 2), (4, 3)], "prioritised": [(8, 2), (8, 5), (16, 5)]}
+CENTRALISED = [(8, 2), (12, 2), (16, 2), (8, 3), (12, 3), (16, 3)]
+PRIORITISED = [(8, 2), (8, 3), (8, 5), (12, 2), (12, 3), (16, 2), (16, 3), (16, 5), (16, 10), (16, 20), (32, 2), (32, 5),
+               (32, 10), (32, 20)]
+CROSSING = [(8, 2), (12, 2), (16, 2), (8, 3), (12, 3), (16, 3)]
+QUICK = {"centralised": [(8, 2), (8, 3)], "prioritised": [(8, 5), (16, 10)]}
 
 
-def measure(planner, size: int, agents: int, keys: int, seeds=range(3)) -> dict:
-    times, states, peaks, solved, makespans = [], [], [], 0, []
-    for seed in seeds:
-        program = crl.parse(crowd(seed, size, agents, keys).text, "crowd.crl")
+def crossing(size: int, agents: int, keys: int) -> str:
+    """An open room: agent i starts in the left column and ends in the right one, mirrored; keys
+    in the middle row, their doors in the right part."""
+    grid = [["#"] * (size + 2) for _ in range(size + 2)]
+    for y in range(1, size + 1):
+        grid[y][1:size + 1] = ["."] * size
+    goals = []
+    for a in range(1, agents + 1):
+        y = 1 + (a - 1) * (size - 1) // max(1, agents - 1)
+        grid[y][1] = str(a)
+        goals.append(f"goal_of({a}, {size}, {size + 1 - y}).")
+    for i in range(keys):
+        grid[size // 2][size // 2 + i], grid[1 + i][size - 1] = "abc"[i], "ABC"[i]
+    return "grid {\n" + "\n".join("".join(row) for row in grid) + "\n}\n" + "\n".join(goals) + "\n"
+
+
+def measure(planner, size: int, agents: int, keys: int, seeds=range(3), crossed: bool = False) -> dict:
+    times, states, peaks, solved, makespans, costs = [], [], [], 0, [], []
+    for seed in seeds if not crossed else [0]:
+        text = crossing(size, agents, keys) if crossed else crowd(seed, size, agents, keys).text
+        program = crl.parse(text, "crowd.crl")
         started = time.perf_counter()
         plan = planner(program)
         times.append(time.perf_counter() - started)
@@ -53,9 +75,11 @@ def measure(planner, size: int, agents: int, keys: int, seeds=range(3)) -> dict:
         if plan.solvable:
             solved += 1
             makespans.append(plan.makespan)
+            costs.append(plan.sum_of_costs)
     return {"size": size, "agents": agents, "keys": keys, "seconds": statistics.median(times),
             "states": int(statistics.median(states)), "peak_mb": statistics.median(peaks),
-            "solved": f"{solved}/{len(times)}", "makespan": statistics.median(makespans) if makespans else None}
+            "solved": f"{solved}/{len(times)}", "makespan": statistics.median(makespans) if makespans else None,
+            "makespans": makespans, "costs": costs, "planner": getattr(plan, "planner", "")}
 
 
 def gap(seeds=range(150)) -> dict:
@@ -68,7 +92,7 @@ def gap(seeds=range(150)) -> dict:
         if not best.solvable:
             continue
         solvable += 1
-        quick = plan_prioritised(program)
+        quick = plan_prioritised(program, fallback=0)
         if quick.solvable:
             found += 1
             both += 1
@@ -84,21 +108,31 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--keys", type=int, default=1)
     parser.add_argument("--json", metavar="FILE")
+    parser.add_argument("--no-gap", action="store_true", help="skip the gap on the generated test worlds")
     args = parser.parse_args(argv)
-    cases = QUICK if args.quick else {"centralised": CENTRALISED, "prioritised": PRIORITISED}
-    planners = {"centralised": plan_agents, "prioritised": plan_prioritised}
+    cases = QUICK if args.quick else {"centralised": CENTRALISED, "prioritised": PRIORITISED,
+                                      "crossing centralised": CROSSING, "crossing prioritised": CROSSING}
+    planners = {"centralised": plan_agents, "prioritised": lambda p: plan_prioritised(p, fallback=0)}
     out: dict = {}
     for name, sizes in cases.items():
-        print(f"{name}: size agents keys  seconds    states  peak MB  solved  makespan")
+        print(f"{name}: size agents keys  seconds    states  peak MB  solved  makespan", flush=True)
         rows = []
         for size, agents in sizes:
-            row = measure(planners[name], size, agents, args.keys)
+            row = measure(planners[name.split()[-1]], size, agents, args.keys, crossed=name.startswith("crossing"))
             rows.append(row)
             print(f"{'':{len(name)}}  {size:4} {agents:6} {row['keys']:4} {row['seconds']:8.2f} {row['states']:9} "
-                  f"{row['peak_mb']:8.1f} {row['solved']:>7} {row['makespan']}")
+                  f"{row['peak_mb']:8.1f} {row['solved']:>7} {row['makespan']} {row['costs']}", flush=True)
         out[name] = rows
-    out["gap"] = gap(range(0, 150, 5) if args.quick else range(150))
-    print("gap on the generated test worlds:", out["gap"])
+    for kind in ("", "crossing "):
+        pairs = [(c, p) for c in out.get(kind + "centralised", []) for p in out.get(kind + "prioritised", [])
+                 if (c["size"], c["agents"]) == (p["size"], p["agents"])]
+        for c, p in pairs:
+            if len(c["makespans"]) == len(p["makespans"]) and c["makespans"]:
+                print(f"gap {kind or 'crowd '}{c['size']} x {c['size']}, {c['agents']} agents: makespan "
+                      f"{sum(p['makespans']) - sum(c['makespans'])}, sum of costs {sum(p['costs']) - sum(c['costs'])}")
+    if not args.no_gap:
+        out["gap"] = gap(range(0, 150, 5) if args.quick else range(150))
+        print("gap on the generated test worlds:", out["gap"])
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
     return 0
