@@ -1,0 +1,502 @@
+"""Strata on DuckDB, chosen per stratum: semi-naive SQL with provenance as columns.
+
+Owns: `evaluate(program, engine=...)`, which runs each stratum in Python (crl/engine/evaluate.py's
+compiled rules) or on DuckDB (crl/engine/sql.py's SELECTs, driven here), `choose` (which engine
+a stratum gets and why) and `sql_text` (what `crl show sql` prints). DuckDB is an optional
+extra (`crl[duckdb]`, with numpy to move facts in bulk); nothing else in crl imports it.
+
+Each DuckDB stratum keeps, per predicate, one table `t<k>(c0.., rule, rank, v0..)`: the fact,
+the rule that first derived it, the iteration that did (its rank) and the rule's substitution
+(the variables its positive atoms bind). Iteration i computes every rule variant against the
+delta of i-1, drops what is already known (`NOT EXISTS`), keeps one derivation per new fact
+(`DISTINCT ON`), and only then inserts, exactly like Python's `new -> delta -> facts`; so a
+fact's derivation is one of least height within its stratum, as in Python, and proofs are of
+the same minimal height. Facts move to Python in bulk when the stratum ends; their provenance
+stays in DuckDB (`DEFERRED` in `Relation.facts`) until a proof asks for it, and the model
+resolves it then (`provenance`), so the proof layer reads one interface for both engines.
+
+`auto` starts a stratum in DuckDB when it reads at least `AUTO_INPUT` facts, else in Python,
+and moves it to DuckDB after any iteration that derives `AUTO_DELTA` facts or more: big,
+shallow recursion moves, deep narrow recursion (chains, a planner's breadth-first search)
+stays where an iteration costs microseconds instead of milliseconds. A stratum that stops at a
+goal (`stop_when`) or that sql.py cannot express crl's way stays in Python. If DuckDB raises
+while evaluating (64-bit overflow, division by zero, a shift count), the stratum goes on in
+Python from the last state Python held, which gives crl's answer or crl's error.
+"""
+
+from __future__ import annotations
+
+import time
+
+from crl import collector
+from crl.engine import sql
+from crl.engine.evaluate import LayerStats, Stats, _advance, _check_sizes, _growing, compile_layer, make_relations
+from crl.engine.evaluate import evaluate as evaluate_python
+from crl.engine.model import Model
+from crl.errors import UsageError
+from crl.program import Program
+from crl.syntax import nodes as n
+
+ENGINES = ("auto", "python", "duckdb")
+AUTO_INPUT = 200_000
+AUTO_DELTA = 20_000
+
+
+class _Deferred:
+    """The provenance of a fact derived in DuckDB, not yet fetched: the model resolves it on demand."""
+
+    __slots__ = ()
+
+    def __repr__(self) -> str:
+        return "DEFERRED"
+
+
+DEFERRED = _Deferred()
+
+
+def available() -> bool:
+    try:
+        import duckdb  # noqa: F401
+        import numpy  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _require() -> None:
+    if not available():
+        raise UsageError("the duckdb engine needs the duckdb and numpy packages",
+                         code="missing_extra", hint="install crl[duckdb] (pip install 'crl[duckdb]'), "
+                                                    "or use --engine python")
+
+
+def check_engine(engine) -> None:
+    if engine not in ENGINES:
+        raise UsageError(f"no engine {engine!r}; the engines are {', '.join(ENGINES)}")
+    if engine == "duckdb":
+        _require()
+
+
+def choose(program: Program, layer, schema: sql.Schema, engine: str, stop_when=None) -> tuple[str, str]:
+    """The engine a stratum starts on and why: ("python" | "duckdb" | "auto", reason)."""
+    if engine == "python":
+        return "python", "engine python"
+    if stop_when is not None and stop_when in layer.predicates:
+        return "python", f"stops at the first iteration deriving {stop_when} (a breadth-first search: deep)"
+    why = sql.eligible(program, layer, schema)
+    if why is not None:
+        return "python", why
+    if engine == "duckdb":
+        return "duckdb", "engine duckdb"
+    if not available():
+        return "python", "duckdb is not installed (crl[duckdb])"
+    return "auto", (f"python, to duckdb when it reads >= {AUTO_INPUT:,} facts or an iteration derives "
+                    f">= {AUTO_DELTA:,}")
+
+
+def _reads(layer) -> set[str]:
+    return {lit.pred if isinstance(lit, n.Atom) else lit.atom.pred for clause in layer.rules
+            for lit in clause.body if not isinstance(lit, n.Comparison)} - layer.predicates
+
+
+def evaluate(program: Program, *, engine: str = "auto", proofs: bool = True, stop_when: str | None = None,
+             goals=None, model_type: type[Model] = Model) -> Model:
+    """The model of `program`, each stratum evaluated by the engine `choose` gives it.
+
+    The model has the same facts as Python's, and every derived fact a derivation of the same
+    least height; `model.engines` lists (stratum, engine, reason).
+
+    >>> from crl.program import Program
+    >>> model = evaluate(Program.from_text("e(1,2). e(2,3). p(X,Y) :- e(X,Y). p(X,Z) :- p(X,Y), e(Y,Z)."))
+    >>> sorted(model.facts("p")), model.engines
+    ([(1, 2), (1, 3), (2, 3)], [(0, 'python', 'auto: python, to duckdb when it reads >= 200,000 facts or an iteration derives >= 20,000')])
+    """
+    check_engine(engine)
+    if engine == "python":
+        model = evaluate_python(program, proofs=proofs, stop_when=stop_when, goals=goals, model_type=model_type)
+        model.engines = [(layer.index, "python", "engine python") for layer in model.stats.layers]
+        return model
+    with collector.paused():
+        return _Evaluation(program, engine, proofs, stop_when, goals).run(model_type)
+
+
+class _Evaluation:
+    def __init__(self, program, engine, proofs, stop_when, goals):
+        self.program = program
+        self.engine = engine
+        self.proofs = proofs
+        self.stop_when = stop_when
+        self.scope = program.strata.cone(goals) if goals is not None else None
+        self.schema = sql.column_types(program)
+        self.relations = make_relations(program)
+        self.store: _Store | None = None
+        self.engines: list[tuple[int, str, str]] = []
+
+    def run(self, model_type):
+        started = time.perf_counter()
+        stats = Stats()
+        complete = True
+        if self.stop_when is not None and self.stop_when not in self.program.derived():
+            raise UsageError(f"stop_when={self.stop_when!r} is not derived by any rule of the program",
+                             hint="evaluation can stop at a predicate that rules derive, e.g. a goal")
+        for layer in self.program.strata.layers:
+            if self.scope is not None and not (layer.predicates & self.scope):
+                continue
+            t0 = time.perf_counter()
+            layer_stats = LayerStats(layer.index)
+            stats.layers.append(layer_stats)
+            mine = [self.relations[p] for p in sorted(layer.predicates) if self.scope is None or p in self.scope]
+            before = sum(len(r) for r in mine)
+            start, why = choose(self.program, layer, self.schema, self.engine, self.stop_when)
+            may_move = start == "auto"
+            if start == "auto":
+                read = sum(len(self.relations[p]) for p in _reads(layer))
+                start = "duckdb" if read >= AUTO_INPUT else "python"
+                may_move = start == "python"
+                why = f"auto: reads {read:,} facts" if start == "duckdb" else f"auto: {why}"
+            used, iterations, complete = self._layer(layer, mine, start, why, may_move)
+            self.engines.append((layer.index, used[0], used[1]))
+            layer_stats.iterations = iterations
+            layer_stats.derived = sum(len(r) for r in mine) - before
+            layer_stats.seconds = time.perf_counter() - t0
+            if not complete:
+                break
+        stats.seconds = time.perf_counter() - started
+        stats.stopped_early = not complete
+        cls = _resolving(model_type)
+        model = cls(self.program, self.relations, proofs=self.proofs, complete=complete, stats=stats)
+        model.scope = frozenset(self.scope) if self.scope is not None else None
+        model.history = {}
+        model.engines = self.engines
+        model.store = self.store
+        if self.store is not None and not self.proofs:
+            self.store.close()
+        return model
+
+    def _layer(self, layer, mine, start: str, why: str, may_move: bool):
+        """Evaluate one stratum; returns ((engine, reason), iterations, complete)."""
+        names = {rel.name for rel in mine}
+        if start == "duckdb":
+            try:
+                return ("duckdb", why), self._duck(layer, mine, 0), True
+            except _Fallback as fault:
+                why = f"{why}; DuckDB raised ({fault}), so evaluated in Python"
+        once, per_delta = compile_layer(self.program, layer, self.relations, self.proofs, self.scope)
+        growing = _growing(layer.rules, names)
+        for compiled in once:
+            compiled.run()
+        iteration = 1
+        changed = _advance(mine)
+        _check_sizes(growing, self.relations)
+        stops_here = self.stop_when in layer.predicates
+        while changed:
+            if stops_here and self.relations[self.stop_when].facts:
+                return ("python", why), iteration, False
+            derived = sum(len(rel.delta) for rel in mine)
+            if may_move and derived >= AUTO_DELTA:
+                try:
+                    total = self._duck(layer, mine, iteration)
+                    return ("duckdb", f"auto: iteration {iteration} derived {derived:,} facts, "
+                                      f"moved to duckdb"), total, True
+                except _Fallback as fault:
+                    why = f"{why}; DuckDB raised ({fault}), so stayed in Python"
+                    may_move = False
+            iteration += 1
+            for rel, compiled in per_delta:
+                if rel.delta:
+                    compiled.run()
+            changed = _advance(mine)
+            _check_sizes(growing, self.relations)
+        return ("python", why), iteration, True
+
+    def _duck(self, layer, mine, iteration: int) -> int:
+        """Evaluate the rest of a stratum on DuckDB from iteration `iteration` (0: from scratch)."""
+        if self.store is None:
+            self.store = _Store(self.schema, self.relations)
+        return self.store.run_layer(self.program, layer, mine, iteration, self.proofs, self.scope)
+
+
+class _Fallback(Exception):
+    """DuckDB refused what it was asked (overflow, division by zero, a shift): Python takes over."""
+
+
+class _Store:
+    """The DuckDB side of one evaluation: a connection, a table per predicate it has seen, interned symbols."""
+
+    def __init__(self, schema: sql.Schema, relations):
+        import duckdb
+
+        self.duckdb = duckdb
+        self.con = duckdb.connect(":memory:")
+        self.schema = schema
+        self.relations = relations
+        self.loaded: set[str] = set()
+        self.derived: dict[str, dict] = {}     # pred -> {rule id: substitution kinds}, for DuckDB-derived tables
+        self.indexed: set[str] = set()
+        self.rules: dict[int, object] = {}
+
+    def close(self) -> None:
+        self.con.close()
+
+    def columns(self, pred: str) -> list[str]:
+        return sql.key_columns(len(self.schema.kinds[pred]))
+
+    def _encode_columns(self, pred: str, rows) -> dict:
+        import numpy as np
+
+        kinds = self.schema.kinds[pred]
+        rows = list(rows)
+        if not kinds:
+            return {"z": np.zeros(len(rows), dtype=np.int64)}
+        out = {}
+        for p, kind in enumerate(kinds):
+            column = [row[p] for row in rows]
+            if kind == sql.SYM:
+                intern = self.schema.intern
+                column = [intern(v) for v in column]
+            out[f"c{p}"] = np.fromiter(column, dtype=np.int64, count=len(rows))
+        return out
+
+    def load(self, pred: str) -> None:
+        """Make the table of `pred` hold exactly its Python relation's facts (a completed relation)."""
+        if pred in self.loaded:
+            return
+        data = self._encode_columns(pred, self.relations[pred].facts)  # noqa: F841 (read by name in the SQL)
+        self.con.execute(f"CREATE OR REPLACE TABLE {self.schema.table(pred)} AS SELECT * FROM data")
+        self.loaded.add(pred)
+
+    def run_layer(self, program, layer, mine, iteration: int, proofs: bool, scope) -> int:
+        preds = [rel.name for rel in mine]
+        for pred in sql_reads(layer):
+            self.load(pred)
+        plan = layer_sql(program, layer, self.schema, proofs, scope)
+        try:
+            return self._iterate(plan, preds, iteration, proofs)
+        except self.duckdb.Error as exc:
+            for pred in preds:
+                for suffix in ("", "_d", "_n"):
+                    self.con.execute(f"DROP TABLE IF EXISTS {self.schema.table(pred)}{suffix}")
+            raise _Fallback(str(exc).splitlines()[0][:120]) from None
+
+    def _iterate(self, plan: LayerSQL, preds: list[str], iteration: int, proofs: bool) -> int:
+        con, schema = self.con, self.schema
+        for pred in preds:
+            table = schema.table(pred)
+            cols = self.columns(pred)
+            con.execute(f"DROP TABLE IF EXISTS {table}_n")
+            con.execute(f"CREATE OR REPLACE TABLE {table} AS {plan.empty[pred]}")
+            con.execute(f"CREATE OR REPLACE TABLE {table}_d AS {plan.empty[pred]}")
+            if iteration:  # going on from Python: its facts so far, and the last iteration's delta
+                rel = self.relations[pred]
+                for target, rows in ((table, rel.facts), (f"{table}_d", rel.delta)):
+                    data = self._encode_columns(pred, rows)  # noqa: F841
+                    con.execute(f"INSERT INTO {target} ({', '.join(cols)}) SELECT * FROM data")
+        first = iteration == 0
+        # the predicates whose delta is not empty: what the per-delta variants of the next iteration read
+        nonempty = {pred for pred in preds if self.relations[pred].delta} if iteration else set()
+        while True:
+            iteration += 1
+            made = {}
+            for pred in preds:
+                selects = plan.once[pred] if first else [s for lit_pred, s in plan.per_delta[pred]
+                                                          if lit_pred in nonempty]
+                if selects:
+                    con.execute(f"CREATE OR REPLACE TABLE {schema.table(pred)}_n AS "
+                                + plan.step(pred, selects, iteration))
+                    made[pred] = True
+            first = False
+            nonempty = set()
+            for pred in preds:
+                table = schema.table(pred)
+                if pred in made and con.execute(f"SELECT count(*) FROM {table}_n").fetchone()[0]:
+                    nonempty.add(pred)
+                    con.execute(f"INSERT INTO {table} SELECT * FROM {table}_n")
+                    con.execute(f"DROP TABLE {table}_d")
+                    con.execute(f"ALTER TABLE {table}_n RENAME TO {table}_d")
+                else:
+                    con.execute(f"DROP TABLE IF EXISTS {table}_n")
+                    con.execute(f"DELETE FROM {table}_d")
+            if not nonempty:
+                break
+        self._finish(plan, preds, proofs)
+        return iteration
+
+    def _finish(self, plan: LayerSQL, preds: list[str], proofs: bool) -> None:
+        """Move the facts DuckDB derived into the Python relations, in bulk; provenance stays here."""
+        for pred in preds:
+            table = self.schema.table(pred)
+            self.con.execute(f"DROP TABLE IF EXISTS {table}_d")
+            derived = " WHERE rule IS NOT NULL" if proofs else ""  # without proofs, Python's facts are rewritten as they were
+            rows = self.fetch(pred, f"SELECT {', '.join(self.columns(pred))} FROM {table}{derived}")
+            rel = self.relations[pred]
+            rel.facts.update(dict.fromkeys(rows, DEFERRED if proofs else None))
+            rel.delta = {}
+            for positions in list(rel.indexes):  # every index holds exactly `facts`: rebuild the ones there
+                del rel.indexes[positions]
+                rel.index(positions)
+            self.loaded.add(pred)
+            self.derived[pred] = plan.subst[pred]
+        self.rules.update({clause.id: clause for clause in plan.clauses})
+
+    def fetch(self, pred: str, query: str) -> list[tuple]:
+        result = self.con.execute(query).fetchnumpy()
+        kinds = self.schema.kinds[pred]
+        if not kinds:
+            return [()] * len(result["z"])
+        names = self.schema.names
+        columns = []
+        for p, kind in enumerate(kinds):
+            values = result[f"c{p}"].tolist()
+            columns.append([names[v] for v in values] if kind == sql.SYM else values)
+        return list(zip(*columns))
+
+    def provenance(self, pred: str, args: tuple):
+        """`(rule id, premise, ...)` of a fact DuckDB derived, read off its row."""
+        table = self.schema.table(pred)
+        kinds = self.schema.kinds[pred]
+        if pred not in self.indexed and len(self.relations[pred]) > 10_000:
+            self.con.execute(f"CREATE INDEX {table}_key ON {table} ({', '.join(self.columns(pred))})")
+            self.indexed.add(pred)
+        params = [self.schema.symbols[v] if k == sql.SYM else v for v, k in zip(args, kinds)]
+        where = " AND ".join(f"c{p} = ?" for p in range(len(kinds))) or "TRUE"
+        width = max((len(s) for s in self.derived[pred].values()), default=0)
+        row = self.con.execute(f"SELECT rule, {', '.join(['rank'] + [f'v{i}' for i in range(width)])} FROM {table} "
+                               f"WHERE {where} AND rule IS NOT NULL LIMIT 1", params).fetchone()
+        rule = row[0]
+        clause = self.rules[rule]
+        subst = {name: (self.schema.names[v] if kind == sql.SYM else v)
+                 for (name, kind), v in zip(self.derived[pred][rule], row[2:])}
+        premises = [tuple(a.value if isinstance(a, n.Const) else subst[a.name] for a in atom.args)
+                    for atom in clause.positives]
+        return (rule, *premises)
+
+
+def sql_reads(layer) -> set[str]:
+    return _reads(layer)
+
+
+class LayerSQL:
+    """The SQL of one stratum: per predicate, the first pass's SELECTs, the per-delta ones, and the step."""
+
+    def __init__(self, program, layer, schema: sql.Schema, proofs: bool, scope):
+        self.schema = schema
+        self.proofs = proofs
+        self.clauses = [c for c in layer.rules if scope is None or c.head.pred in scope]
+        preds = sorted({c.head.pred for c in self.clauses})
+        self.once: dict[str, list[str]] = {p: [] for p in preds}
+        self.per_delta: dict[str, list[tuple[str, str]]] = {p: [] for p in preds}
+        self.subst: dict[str, dict[int, list]] = {p: {} for p in preds}
+        self.width = {p: sql.width([c for c in self.clauses if c.head.pred == p], schema) if proofs else 0
+                      for p in preds}
+        self.empty = {}
+        for pred in preds:
+            cols = [f"NULL::BIGINT AS {c}" for c in sql.key_columns(len(schema.kinds[pred]))]
+            if proofs:
+                cols += ["NULL::INTEGER AS rule", "NULL::INTEGER AS rank"] + \
+                        [f"NULL::BIGINT AS v{i}" for i in range(self.width[pred])]
+            self.empty[pred] = f"SELECT {', '.join(cols)} LIMIT 0"
+        for clause in self.clauses:
+            pred = clause.head.pred
+            w = self.width[pred]
+            first = sql.translate(clause, None, schema, width=w)
+            if first is not None:
+                self.once[pred].append(self._select(first))
+                self.subst[pred][clause.id] = first.subst
+            for i, lit in enumerate(clause.body):
+                if isinstance(lit, n.Atom) and lit.pred in layer.predicates:
+                    variant = sql.translate(clause, i, schema, width=w)
+                    if variant is not None:
+                        self.per_delta[pred].append((lit.pred, self._select(variant)))
+
+    def _select(self, variant: sql.Variant) -> str:
+        if self.proofs:
+            return variant.select
+        # Without proofs only the fact columns are kept.
+        arity = len(variant.head_kinds)
+        select = variant.select
+        keep = ", ".join(sql.key_columns(arity))
+        return f"SELECT {keep} FROM ({select})"
+
+    def step(self, pred: str, selects: list[str], iteration: int) -> str:
+        """One iteration's new facts of `pred`: candidates not yet known, one derivation each."""
+        table = self.schema.table(pred)
+        cols = sql.key_columns(len(self.schema.kinds[pred]))
+        known = " AND ".join(f"f.{c} = cand.{c}" for c in cols)
+        union = " UNION ALL ".join(f"({s})" for s in selects)
+        if not self.proofs:
+            return (f"SELECT DISTINCT {', '.join(f'cand.{c}' for c in cols)} FROM ({union}) AS cand "
+                    f"WHERE NOT EXISTS (SELECT 1 FROM {table} AS f WHERE {known})")
+        rest = ", ".join([f"cand.{c}" for c in cols] + ["cand.rule", f"{int(iteration)} AS rank"] +
+                         [f"cand.v{i}" for i in range(self.width[pred])])
+        return (f"SELECT DISTINCT ON ({', '.join(f'cand.{c}' for c in cols)}) {rest} FROM ({union}) AS cand "
+                f"WHERE NOT EXISTS (SELECT 1 FROM {table} AS f WHERE {known})")
+
+
+def layer_sql(program, layer, schema, proofs, scope) -> LayerSQL:
+    return LayerSQL(program, layer, schema, proofs, scope)
+
+
+_RESOLVING: dict[type, type] = {}
+
+
+def _resolving(model_type: type[Model]) -> type[Model]:
+    """`model_type` with `provenance` resolving DEFERRED provenance from DuckDB (one class per model type)."""
+    cls = _RESOLVING.get(model_type)
+    if cls is None:
+        def provenance(self, pred, args):
+            args = tuple(args)
+            prov = model_type.provenance(self, pred, args)
+            if prov is DEFERRED:
+                prov = self.store.provenance(pred, args)
+                self.relation(pred).facts[args] = prov
+            return prov
+        cls = _RESOLVING[model_type] = type(model_type.__name__, (model_type,),
+                                             {"provenance": provenance, "__module__": model_type.__module__,
+                                              "__doc__": model_type.__doc__})
+    return cls
+
+
+def sql_text(program: Program, *, proofs: bool = True) -> list[str]:
+    """The SQL of every stratum DuckDB can take, as `crl show sql` prints it."""
+    schema = sql.column_types(program)
+    lines: list[str] = []
+    for layer in program.strata.layers:
+        why = sql.eligible(program, layer, schema)
+        if why is not None:
+            lines.append(f"-- stratum {layer.index}: stays in Python: {why}")
+            continue
+        plan = layer_sql(program, layer, schema, proofs, None)
+        lines.append(f"-- stratum {layer.index}")
+        for pred in sorted(plan.once):
+            shown = pred if n._BARE_SYMBOL.match(pred) else "a predicate"
+            lines.append(f"-- {schema.table(pred)}: {shown}/{len(schema.kinds[pred])}, columns "
+                         + ", ".join(f"c{p} {k}" for p, k in enumerate(schema.kinds[pred])))
+            if plan.once[pred]:
+                lines.append(f"-- iteration 1 (every rule over all facts):")
+                lines.append(plan.step(pred, plan.once[pred], 1) + ";")
+            if plan.per_delta[pred]:
+                lines.append("-- iteration i > 1 (one variant per body atom of the stratum, reading its delta _d):")
+                lines.append(plan.step(pred, [s for _, s in plan.per_delta[pred]], 2).replace(" 2 AS rank",
+                                                                                               " i AS rank") + ";")
+    return lines
+
+
+def strata_text(program: Program, engine: str) -> list[str]:
+    """Per stratum, the engine it starts on and why (the `auto` rule when it is decided while running)."""
+    check_engine(engine)
+    schema = sql.column_types(program)
+    lines = []
+    for layer in program.strata.layers:
+        start, why = choose(program, layer, schema, engine)
+        if start == "auto":
+            read = sum(len(program.facts.get(p, ())) for p in _reads(layer))
+            lower = any(p in program.derived() for p in _reads(layer))
+            start = "duckdb" if read >= AUTO_INPUT else "auto"
+            why = f"reads {read:,} input facts" + (" and what lower strata derive" if lower else "") + \
+                  ("" if start == "duckdb" else f"; {why}")
+        lines.append(f"stratum {layer.index}: {start}: {why}")
+    return lines
+
+
+__all__ = ["AUTO_DELTA", "AUTO_INPUT", "DEFERRED", "ENGINES", "available", "choose", "evaluate", "sql_text",
+           "strata_text"]

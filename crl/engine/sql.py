@@ -1,0 +1,294 @@
+"""Rules -> SQL: what a stratum becomes on a SQL engine, and whether it can become SQL at all.
+
+Owns: `column_types` (each predicate column is integers or symbols, inferred from the input
+facts and the rules), `eligible` (why a stratum must stay in Python, or None), and `translate`
+(one rule variant as a SELECT over numbered tables). Does not own: running the SQL or moving
+facts (crl/engine/duckdb.py), nor the meaning of a builtin (crl/program/arith.py).
+
+Semantics are crl's, never the SQL engine's:
+- every value is a BIGINT: an integer as itself, a symbol as its number in an intern table.
+  A column holds only integers or only symbols (`INT`, `SYM`), so an integer is never compared
+  with a symbol's number: a join or `=` across kinds is statically false (the rule variant is
+  dropped), `!=` across kinds statically true. A column that mixes kinds, or an integer outside
+  64 bits, keeps the stratum in Python.
+- arithmetic and ordering over a symbol column keep the stratum in Python, where they raise
+  `type_error` exactly when a rule reaches them.
+- `/` and `mod` are DuckDB's `//` and `%` on BIGINT, which truncate toward zero like crl's;
+  shifts check their count is within 0..63 (`error()` otherwise); overflow, division by zero
+  and a bad shift raise in DuckDB, and the runner then evaluates the stratum in Python, which
+  gives crl's answer or crl's error: never a wrapped or NULL value.
+- negation is `NOT EXISTS` over a table of a completed stratum (never `NOT IN`).
+
+Invariant, as in compile.py: no byte of user text reaches SQL. Tables are `t<number>`,
+columns `c<position>`, symbols are numbers, and a comment names a rule by its number only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from crl.engine.joins import plan_rule
+from crl.program import Program
+from crl.program.clauses import Clause
+from crl.syntax import nodes as n
+
+NONE, INT, SYM, MIXED = "none", "int", "sym", "mixed"  # a column's kind; NONE: it never holds a value
+INT64 = (-(2**63), 2**63 - 1)
+_CMP = {"=": "=", "!=": "<>", "<": "<", "<=": "<=", ">": ">", ">=": ">="}
+_OPS = {"+": "+", "-": "-", "*": "*", "/": "//", "mod": "%", "band": "&", "bor": "|"}
+
+
+class Ineligible(Exception):
+    """The stratum cannot be SQL; the message says why (shown by `crl show strata`)."""
+
+
+def join_kind(a: str, b: str) -> str:
+    if a == NONE or a == b:
+        return b
+    if b == NONE:
+        return a
+    return MIXED
+
+
+def value_kind(value) -> str:
+    if type(value) is int:
+        return INT if INT64[0] <= value <= INT64[1] else MIXED
+    return SYM
+
+
+def fact_kinds(rows, arity: int) -> list[str]:
+    """The kind of each column of a set of input tuples."""
+    kinds = [NONE] * arity
+    for p in range(arity):
+        seen = {type(row[p]) for row in rows}
+        if str in seen:
+            kinds[p] = SYM if seen == {str} else MIXED
+        elif seen:
+            column = [row[p] for row in rows]
+            kinds[p] = INT if INT64[0] <= min(column) and max(column) <= INT64[1] else MIXED
+    return kinds
+
+
+@dataclass
+class Schema:
+    """Every predicate's column kinds and table number; symbols interned to numbers."""
+
+    kinds: dict[str, list[str]]
+    tables: dict[str, int]
+    symbols: dict[str, int] = field(default_factory=dict)
+    names: list[str] = field(default_factory=list)
+
+    def table(self, pred: str) -> str:
+        return f"t{self.tables[pred]}"
+
+    def intern(self, symbol: str) -> int:
+        number = self.symbols.get(symbol)
+        if number is None:
+            number = self.symbols[symbol] = len(self.names)
+            self.names.append(symbol)
+        return number
+
+
+def column_types(program: Program) -> Schema:
+    """Column kinds of every predicate: input facts as they are, derived ones by a fixpoint over the rules."""
+    kinds = {pred: [NONE] * arity for pred, (arity, _) in program.arities.items()}
+    for pred, rows in program.facts.items():
+        kinds[pred] = [join_kind(a, b) for a, b in zip(kinds[pred], fact_kinds(rows, len(kinds[pred])))]
+    schema = Schema(kinds, {pred: i for i, pred in enumerate(sorted(program.arities))})
+    changed = True
+    while changed:
+        changed = False
+        for clause in program.rules:
+            head = _rule_kinds(clause, schema)
+            if head is None:
+                continue
+            old = kinds[clause.head.pred]
+            new = [join_kind(a, b) for a, b in zip(old, head)]
+            if new != old:
+                kinds[clause.head.pred] = new
+                changed = True
+    return schema
+
+
+def _rule_kinds(clause: Clause, schema: Schema) -> list[str] | None:
+    """The kinds of the head's columns, or None when the rule can never fire (kinds conflict)."""
+    try:
+        variant = translate(clause, None, schema, kinds_only=True)
+    except Ineligible:
+        return [MIXED] * clause.head.arity
+    return None if variant is None else variant.head_kinds
+
+
+def eligible(program: Program, layer, schema: Schema) -> str | None:
+    """Why `layer` must be evaluated in Python, or None when every rule of it can be SQL."""
+    for clause in layer.rules:
+        for pred in [clause.head.pred] + [lit.pred if isinstance(lit, n.Atom) else lit.atom.pred
+                                          for lit in clause.body if not isinstance(lit, n.Comparison)]:
+            if MIXED in schema.kinds[pred]:
+                return f"{_name(pred)}/{len(schema.kinds[pred])} mixes integers and symbols in a column " \
+                       "(or holds an integer beyond 64 bits)"
+        for delta in [None] + [i for i, lit in enumerate(clause.body)
+                               if isinstance(lit, n.Atom) and lit.pred in layer.predicates]:
+            try:
+                translate(clause, delta, schema, kinds_only=True)
+            except Ineligible as exc:
+                return f"rule r{clause.id}: {exc}"
+    return None
+
+
+def _name(pred: str) -> str:
+    return pred if n._BARE_SYMBOL.match(pred) else "a predicate"
+
+
+@dataclass
+class Variant:
+    """One rule variant as SQL: `select` yields head columns, then the rule id and its substitution."""
+
+    clause: Clause
+    delta_index: int | None
+    select: str
+    head_kinds: list[str]
+    subst: list[tuple[str, str]]      # (variable, kind) stored as v0, v1, ... in this order
+
+
+def key_columns(arity: int) -> list[str]:
+    """A table's fact columns; a 0-ary relation has one constant column `z` (SQL has no empty rows)."""
+    return [f"c{p}" for p in range(arity)] or ["z"]
+
+
+def translate(clause: Clause, delta_index: int | None, schema: Schema, *, kinds_only: bool = False,
+              delta_table=None, full_table=None, width: int = 0) -> Variant | None:
+    """The SELECT of one rule variant (`delta_index` reads the delta table), or None if it can never fire.
+
+    Joins follow the Python engine's plan (crl/engine/joins.py), so variables are bound in the
+    same order. `width`: how many substitution columns to emit (NULL-padded), so that every rule
+    of a predicate yields the same shape. Raises `Ineligible` for what SQL cannot do crl's way.
+    """
+    full_table = full_table or schema.table
+    delta_table = delta_table or (lambda pred: schema.table(pred) + "_d")
+    env: dict[str, str] = {}
+    kind: dict[str, str] = {}
+    froms: list[str] = []
+    wheres: list[str] = []
+
+    def expr(term) -> tuple[str, str]:
+        if isinstance(term, n.Const):
+            k = value_kind(term.value)
+            if k == MIXED:
+                raise Ineligible(f"the integer {term.value} is beyond 64 bits")
+            return (f"{int(term.value)}::BIGINT" if k == INT else f"{schema.intern(term.value)}::BIGINT"), k
+        if isinstance(term, n.Var):
+            return env[term.name], kind[term.name]
+        if isinstance(term, n.Negate):
+            inner, k = expr(term.operand)
+            _need_int(k, "-")
+            return f"(-{inner})", INT
+        left, lk = expr(term.left)
+        right, rk = expr(term.right)
+        _need_int(lk, term.op)
+        _need_int(rk, term.op)
+        if term.op in _OPS:
+            return f"({left} {_OPS[term.op]} {right})", INT
+        if term.op == "bxor":
+            return f"xor({left}, {right})", INT
+        shift = "<<" if term.op == "bshl" else ">>"
+        return (f"(CASE WHEN {right} BETWEEN 0 AND 63 THEN {left} {shift} {right} "
+                f"ELSE error('shift count outside 0..63') END)"), INT
+
+    for step in plan_rule(clause, delta_index):
+        lit = step.literal
+        if step.kind in ("scan", "member"):
+            alias = f"a{step.body_index}"
+            table = delta_table(lit.pred) if step.source == "delta" else full_table(lit.pred)
+            froms.append(f"{table} AS {alias}")
+            cols = schema.kinds[lit.pred]
+            for p, arg in enumerate(lit.args):
+                column = f"{alias}.c{p}"
+                if isinstance(arg, n.Var) and arg.name not in env:
+                    env[arg.name], kind[arg.name] = column, cols[p]
+                    continue
+                value, k = expr(arg)
+                if not _compatible(k, cols[p]):
+                    return None  # an integer never equals a symbol: this variant never fires
+                wheres.append(f"{column} = {value}")
+        elif step.kind == "absent":
+            atom = lit.atom
+            alias = f"n{step.body_index}"
+            cols = schema.kinds[atom.pred]
+            conds = []
+            impossible = False
+            first: dict[str, int] = {}
+            for p, arg in enumerate(atom.args):
+                if isinstance(arg, n.Var) and arg.name in clause.existential:
+                    if arg.name in first:
+                        conds.append(f"{alias}.c{p} = {alias}.c{first[arg.name]}")
+                    first.setdefault(arg.name, p)
+                    continue
+                value, k = expr(arg)
+                if not _compatible(k, cols[p]):
+                    impossible = True  # no fact can match, so the negation always holds
+                conds.append(f"{alias}.c{p} = {value}")
+            if not impossible:
+                where = f" WHERE {' AND '.join(conds)}" if conds else ""
+                wheres.append(f"NOT EXISTS (SELECT 1 FROM {full_table(atom.pred)} AS {alias}{where})")
+        elif step.kind == "bind":
+            target_is_left = isinstance(lit.left, n.Var) and lit.left.name == step.target
+            env[step.target], kind[step.target] = expr(lit.right if target_is_left else lit.left)
+        elif step.kind == "solve":
+            _, k = expr(step.known)
+            if k == SYM:
+                return None  # `K = X + e` never holds for a symbol K
+            env[step.target], kind[step.target] = expr(step.solved)[0], INT
+        else:  # test
+            left, lk = expr(lit.left)
+            right, rk = expr(lit.right)
+            if lit.op in ("=", "!="):
+                if not _compatible(lk, rk):
+                    if lit.op == "=":
+                        return None
+                    continue
+            else:
+                _need_int(lk, lit.op)
+                _need_int(rk, lit.op)
+            wheres.append(f"{left} {_CMP[lit.op]} {right}")
+    head = [expr(arg) for arg in clause.head.args]
+    head_kinds = [k for _, k in head]
+    subst = [(name, kind[name]) for name in clause.variables() if name in env and _from_atom(clause, name)]
+    if kinds_only:
+        return Variant(clause, delta_index, "", head_kinds, subst)
+    columns = [f"{value} AS c{p}" for p, (value, _) in enumerate(head)] or ["0::BIGINT AS z"]
+    columns.append(f"{int(clause.id)} AS rule")
+    columns += [f"{env[name]} AS v{i}" for i, (name, _) in enumerate(subst)]
+    columns += [f"NULL::BIGINT AS v{i}" for i in range(len(subst), width)]
+    select = "SELECT " + ", ".join(columns)
+    if froms:
+        select += " FROM " + ", ".join(froms)
+    if wheres:
+        select += " WHERE " + " AND ".join(wheres)
+    return Variant(clause, delta_index, select, head_kinds, subst)
+
+
+def _from_atom(clause: Clause, name: str) -> bool:
+    """Whether a positive body atom binds `name`: those variables rebuild the premises."""
+    return any(isinstance(a, n.Var) and a.name == name for atom in clause.positives for a in atom.args)
+
+
+def _compatible(a: str, b: str) -> bool:
+    return a == NONE or b == NONE or a == b
+
+
+def _need_int(k: str, op: str) -> None:
+    if k == SYM:
+        raise Ineligible(f"'{op}' over a symbol column (a type_error that Python raises when it is reached)")
+    if k == MIXED:
+        raise Ineligible(f"'{op}' over a column that mixes integers and symbols")
+
+
+def width(clauses, schema: Schema) -> int:
+    """The number of substitution columns a predicate's table needs: the most any of its rules stores."""
+    out = 0
+    for clause in clauses:
+        variant = translate(clause, None, schema, kinds_only=True)
+        if variant is not None:
+            out = max(out, len(variant.subst))
+    return out
