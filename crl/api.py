@@ -99,8 +99,12 @@ class Model(_EngineModel):
         return prove(self, atom, every=True, lemmas=self.lemmas)
 
 
-def evaluate(program: Program, *, proofs: bool = True, stop_when: str | None = None, goals=None) -> Model:
+def evaluate(program: Program, *, proofs: bool = True, stop_when: str | None = None, goals=None,
+             engine: str = "python") -> Model:
     """Evaluate a program to its model. `proofs=False` skips recording provenance (faster).
+
+    `engine`: "python" (the default), "duckdb" (every stratum DuckDB can take, on DuckDB; the
+    extra crl[duckdb]) or "auto" (per stratum, by its size; docs/performance.md, "DuckDB").
 
     `goals` (predicate names) restricts evaluation to the rules those predicates depend on;
     `stop_when` stops after the first iteration that derives a fact of that predicate.
@@ -118,6 +122,12 @@ def evaluate(program: Program, *, proofs: bool = True, stop_when: str | None = N
             raise UsageError(f"evaluate(goals=...) is a list of predicate names, got {type(goals).__name__}")
         goals = list(goals)
         _known(program, goals, "goals")
+    if engine != "python":
+        from crl.engine import duck
+
+        duck.check_engine(engine)
+        return duck.evaluate(program, engine=engine, proofs=proofs, stop_when=stop_when, goals=goals,
+                             model_type=Model)
     return _evaluate(program, proofs=proofs, stop_when=stop_when, goals=goals, model_type=Model)
 
 
@@ -168,10 +178,11 @@ def check(data, program: Program | None = None):
     return dataclasses.replace(result, valid=False, message=f"invalid: {problem}")
 
 
-def plan(program: Program):
+def plan(program: Program, *, engine: str = "python"):
     """The shortest plan of a world program (a grid block plus rules), justified by its proof.
 
     `program` is a Program: a world file is read with `crl.plan(crl.load("worlds/paper.crl"))`.
+    `engine`: as for `evaluate`.
     """
     from crl.planning import plan as _plan
 
@@ -183,6 +194,11 @@ def plan(program: Program):
                                    "load the world first: crl.plan(crl.load(path))"))
 
     _one_world(program, "crl.plan_conformant(program) plans for every world at once")
+    if engine != "python":
+        from crl.engine import duck
+
+        duck.check_engine(engine)
+        return _plan(program, engine=engine)
     return _plan(program)
 
 
@@ -196,12 +212,13 @@ def _one_world(program: Program, hint: str) -> None:
 # The commands of the `crl` tool, as functions: each takes what its command line names and gives back text or
 # data; crl/cli.py only parses arguments, calls these, writes the result with `write` and picks the exit code.
 
-STAGES = ("ast", "clauses", "strata", "joins")
+STAGES = ("ast", "clauses", "strata", "joins", "sql")
 
 
-def show(stage: str, paths, *, code: bool = False) -> str:
+def show(stage: str, paths, *, code: bool = False, engine: str | None = None) -> str:
     """What one stage made of the program in `paths`: ast, clauses, strata or joins (`code`: with the
-    generated Python of every join), as the lines `crl show` prints."""
+    generated Python of every join), or sql (what each stratum becomes on DuckDB), as the lines `crl show`
+    prints. With `engine`, strata also says which engine each stratum gets and why."""
     if stage not in STAGES:
         raise UsageError(f"no stage {stage!r}; the stages are {', '.join(STAGES)}")
     if code and stage != "joins":
@@ -224,6 +241,10 @@ def show(stage: str, paths, *, code: bool = False) -> str:
         facts = sum(len(rows) for rows in program.facts.values())
         lines.append(f"% {plural(len(program.rules), 'rule')}, {plural(facts, 'input fact')} in "
                      f"{plural(len(program.facts), 'relation')}")
+    elif stage == "sql":
+        from crl.engine import duck
+
+        lines = duck.sql_text(program)
     elif stage == "strata":
         derived = program.derived()
         inputs = sorted(p for p in program.arities if p not in derived)
@@ -236,6 +257,10 @@ def show(stage: str, paths, *, code: bool = False) -> str:
                 sccs.append(f"{{{names}}}" + (" recursive" if recursive else ""))
             lines.append(f"stratum {layer.index}: " + "; ".join(sccs))
             lines.extend(f"    r{clause.id}: {clause}" for clause in layer.rules)
+        if engine is not None:
+            from crl.engine import duck
+
+            lines.extend(duck.strata_text(program, engine))
     else:
         lines = _joins(program, code)
     return "\n".join(lines) + "\n"
@@ -286,7 +311,8 @@ class Answers:
         writers[format](self, rows, out, count)
 
 
-def answer(program: Program, queries=None, *, every: bool = False, proofs: bool = True) -> Answers:
+def answer(program: Program, queries=None, *, every: bool = False, proofs: bool = True,
+           engine: str = "python") -> Answers:
     """Evaluate `program` and answer `queries` (texts; default: the program's own `?-` queries).
 
     With `every`, or when there are no queries, every derived relation (with `every`: every
@@ -298,7 +324,7 @@ def answer(program: Program, queries=None, *, every: bool = False, proofs: bool 
         check_atom(program, atom)  # before evaluating: a typo is an error at its position, not "no answer"
     listed = every or not asked
     goals = None if listed else {atom.pred for q in asked for atom in q.atoms()}
-    model = evaluate(program, proofs=proofs, goals=goals)
+    model = evaluate(program, proofs=proofs, goals=goals, engine=engine)
     answered = [model.answers(q) for q in asked]
     relations = sorted(model.relations() if every else model.program.derived()) if listed else None
     return Answers(model, answered, relations)
@@ -419,7 +445,7 @@ class Proved:
         return f"proved {first.goal.fact}: {plural(first.steps, 'step')}, {plural(first.axioms, 'axiom')}{more}"
 
 
-def prove(program: Program, goals: str, *, every: bool = False) -> Proved:
+def prove(program: Program, goals: str, *, every: bool = False, engine: str = "python") -> Proved:
     """Prove `goals` from `program`: one atom (`every`: each of its answers), or several separated
     by ';', proved in order as one proof in which each reuses what the earlier ones established.
 
@@ -443,7 +469,7 @@ def prove(program: Program, goals: str, *, every: bool = False) -> Proved:
     if every and len(texts) > 1:
         raise UsageError("--all proves every answer of one goal, not of a chain of goals",
                          hint="drop --all, or name one goal")
-    model = evaluate(program, goals=[atom.pred for atom in atoms])
+    model = evaluate(program, goals=[atom.pred for atom in atoms], engine=engine)
     if len(texts) > 1:
         chain = prove_chain(model, texts)
         return Proved([chain.proof], chain)

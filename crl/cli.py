@@ -59,14 +59,15 @@ def _distinct(*paths: str | None) -> None:
 
 
 def cmd_run(args) -> int:
-    answers = api.answer(_load(args.files, args.facts), args.query, every=args.all, proofs=not args.no_proofs)
+    answers = api.answer(_load(args.files, args.facts), args.query, every=args.all, proofs=not args.no_proofs,
+                         engine=args.engine)
     with api.writing(None) as out:
         answers.write(out, args.format, count=args.count)
     return 0
 
 
 def cmd_show(args) -> int:
-    api.write(None, api.show(args.stage, args.files, code=args.code))
+    api.write(None, api.show(args.stage, args.files, code=args.code, engine=args.engine))
     return 0
 
 
@@ -82,7 +83,7 @@ def cmd_prove(args) -> int:
         raise UsageError("--coq exports one proof, not every answer's", hint="drop --all, or name one answer")
     program = _load(args.files, args.facts)
     try:
-        proved = api.prove(program, args.goal, every=args.all)
+        proved = api.prove(program, args.goal, every=args.all, engine=args.engine)
     except CrlError as exc:
         if args.certify and exc.code == "not_derivable":
             api.write(output, json.dumps(api.certify_not_derivable(program, args.goal)) + "\n")
@@ -126,7 +127,7 @@ def cmd_plan(args) -> int:
             via = api.plan_via(program, args.via)
             result, shown = via.plan, via
         else:
-            result = shown = api.plan(program)
+            result = shown = api.plan(program, engine=args.engine)
     if output and result.solvable:
         api.write(output, json.dumps(result.proof.to_json(), indent=1, ensure_ascii=False) + "\n")
     if coq and result.solvable:
@@ -234,6 +235,12 @@ class _Parser(argparse.ArgumentParser):
             super()._print_message(message, file)
 
 
+def _engine_option(command) -> None:
+    command.add_argument("--engine", choices=["auto", "python", "duckdb"], default="python",
+                         help="evaluate strata in Python (default), on DuckDB, or choose per stratum "
+                              "(auto); duckdb and auto need crl[duckdb] (docs/performance.md)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="crl", description="A Datalog engine whose every answer comes with a "
                                      "proof, and a planner built on it.", epilog=_exit_table(),
@@ -254,6 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
                      "(in the chosen --format)")
     run.add_argument("--facts", metavar="DIR", help="also read the facts of each predicate from DIR/PRED.tsv, "
                      "PRED.csv or PRED.parquet")
+    _engine_option(run)
     run.set_defaults(handler=cmd_run)
 
     show = sub.add_parser("show", help="print what a stage made of a program",
@@ -262,6 +270,8 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("stage", choices=list(api.STAGES))
     show.add_argument("files", nargs="+", metavar="FILE.crl")
     show.add_argument("--code", action="store_true", help="with joins: also print the generated Python")
+    show.add_argument("--engine", choices=["auto", "python", "duckdb"], default=None,
+                      help="with strata: also say which engine each stratum gets and why")
     show.set_defaults(handler=cmd_show)
 
     prove = sub.add_parser("prove", help="prove a goal and print or save the proof",
@@ -280,6 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "that to -o FILE (docs/proof-format.md, Certificates)")
     prove.add_argument("--facts", metavar="DIR", help="also read the facts of each predicate from DIR/PRED.tsv, "
                        "PRED.csv or PRED.parquet")
+    _engine_option(prove)
     prove.set_defaults(handler=cmd_prove)
 
     check = sub.add_parser("check", help="verify a proof file with the independent checker",
@@ -311,6 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
                       "that the world is unsolvable) here; with --via, that each segment is")
     plan.add_argument("--facts", metavar="DIR", help="also read the facts of each predicate from DIR/PRED.tsv, "
                       "PRED.csv or PRED.parquet")
+    _engine_option(plan)
     plan.set_defaults(handler=cmd_plan)
 
     learn = sub.add_parser("learn", help="learn a world with hidden dynamics by safe trial (docs/learning.md)",

@@ -286,9 +286,11 @@ class _Store:
             con.execute(f"DROP TABLE IF EXISTS {table}_n")
             con.execute(f"CREATE OR REPLACE TABLE {table} AS {plan.empty[pred]}")
             con.execute(f"CREATE OR REPLACE TABLE {table}_d AS {plan.empty[pred]}")
-            if iteration:  # going on from Python: its facts so far, and the last iteration's delta
-                rel = self.relations[pred]
-                for target, rows in ((table, rel.facts), (f"{table}_d", rel.delta)):
+            # The facts Python holds (input facts of a derived predicate; going on from Python, also what it
+            # derived so far) with their provenance left in Python (rule NULL), and the last iteration's delta.
+            rel = self.relations[pred]
+            for target, rows in ((table, rel.facts), (f"{table}_d", rel.delta if iteration else ())):
+                if rows:
                     data = self._encode_columns(pred, rows)  # noqa: F841
                     con.execute(f"INSERT INTO {target} ({', '.join(cols)}) SELECT * FROM data")
         first = iteration == 0

@@ -73,11 +73,18 @@ def world_of(program: Program) -> World:
     return program.world
 
 
-def plan(program: Program) -> Plan:
-    """The shortest plan of a world program, with its proof, or an explanation if there is none."""
+def plan(program: Program, engine: str = "python") -> Plan:
+    """The shortest plan of a world program, with its proof, or an explanation if there is none.
+
+    `engine`: "python", or "duckdb"/"auto" (crl/engine/duck.py; the search itself stays in Python)."""
     world_of(program)
     started = time.perf_counter()
-    model = evaluate(program, goals=["plan_goal"], stop_when="plan_goal")
+    if engine == "python":
+        model = evaluate(program, goals=["plan_goal"], stop_when="plan_goal")
+    else:
+        from crl.engine import duck
+
+        model = duck.evaluate(program, engine=engine, goals=["plan_goal"], stop_when="plan_goal")
     return plan_of_model(program, model, started)
 
 

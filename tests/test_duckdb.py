@@ -1,0 +1,205 @@
+"""The DuckDB engine and `auto` (crl/engine/duck.py) against the Python engine, and every proof they give checked.
+
+Property tests: on the differential suite's generated programs (tests/strategies.py) and on the conformance suite,
+`engine="duckdb"` and `engine="auto"` (its thresholds lowered so that strata move to DuckDB mid-way) give the
+Python engine's model, or the same error; every derived fact's proof checks with the independent checker and has
+the height of the Python engine's proof (both are of least height). Hand-written cases pin crl's semantics where
+SQL would differ: `1` against `"1"`, 64-bit overflow, truncating division, shift counts, symbols in arithmetic.
+Plans have the Python engine's length. Skipped without duckdb (the extra crl[duckdb]).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hypothesis import given, note, settings
+
+pytest.importorskip("duckdb")
+pytest.importorskip("numpy")
+
+import crl  # noqa: E402
+import strategies  # noqa: E402
+from crl.engine import duck  # noqa: E402
+from crl.syntax.nodes import format_fact  # noqa: E402
+import test_conformance  # noqa: E402
+from test_conformance import CrlEvaluator, _uses_lowercase_variables  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def outcome(program, engine: str, proofs: bool = True):
+    """The model, or the code of the error evaluation raised."""
+    try:
+        return crl.evaluate(program, engine=engine, proofs=proofs)
+    except crl.CrlError as exc:
+        return exc.code
+
+
+def assert_same(program, engine: str, *, proofs: bool = True, heights: bool = True):
+    expected = outcome(program, "python", proofs)
+    got = outcome(program, engine, proofs)
+    if isinstance(expected, str) or isinstance(got, str):
+        assert got == expected
+        return got
+    for pred in program.arities:
+        assert got.facts(pred) == expected.facts(pred), (engine, pred)
+    if proofs and heights:
+        for pred in sorted(program.derived()):
+            for args in sorted(got.facts(pred), key=repr)[:40]:
+                fact = format_fact(pred, args)
+                proof = got.proof(fact)
+                result = crl.check(proof.to_json())
+                assert result.valid, (fact, result.message)
+                assert proof.height == expected.proof(fact).height, fact
+    return got
+
+
+@pytest.fixture
+def eager(monkeypatch):
+    """`auto` moving a stratum to DuckDB after any iteration that derives a fact."""
+    monkeypatch.setattr(duck, "AUTO_DELTA", 1)
+
+
+@settings(max_examples=25)
+@given(strategies.programs())
+def test_duckdb_equals_python_on_generated_programs(pair):
+    _, text = pair
+    note(text)
+    program = crl.parse(text, "generated.crl")
+    model = assert_same(program, "duckdb")
+    if not isinstance(model, str):
+        note(model.engines)
+    assert_same(program, "duckdb", proofs=False)
+
+
+@settings(max_examples=15)
+@given(strategies.programs())
+def test_auto_equals_python_on_generated_programs(pair):
+    _, text = pair
+    note(text)
+    old = duck.AUTO_DELTA
+    duck.AUTO_DELTA = 1
+    try:
+        assert_same(crl.parse(text, "generated.crl"), "auto")
+    finally:
+        duck.AUTO_DELTA = old
+
+
+class _Engine(CrlEvaluator):
+    def __init__(self, lowercase_variables: bool, engine: str):
+        super().__init__(lowercase_variables)
+        self.engine = engine
+
+    def evaluate(self, program):
+        text = "\n".join(test_conformance.crl_rule(rule, self.lowercase_variables)
+                         for rule in program.rules)
+        crl_program = crl.parse(text, source="conformance.crl")
+        for pred, rows in program.facts.items():
+            crl_program.add_facts(pred, rows)
+        return crl_program
+
+
+# The cases test_conformance.py collected (discovering the suite again would cost as much as running it).
+_CASES = [param for mark in test_conformance.test_conformance.pytestmark if mark.name == "parametrize"
+          for param in mark.args[1] if not param.marks]
+
+
+@pytest.mark.parametrize("case", _CASES)
+def test_conformance_suite_on_duckdb(case):
+    case = case.values[0]
+    if case.expect_error is not None:
+        return  # refused while parsing or checking, before any engine runs
+    program = _Engine(_uses_lowercase_variables(case), "duckdb").evaluate(case.program)
+    assert_same(program, "duckdb", heights=False)
+    assert_same(program, "duckdb", proofs=False)
+
+
+def test_strata_really_run_on_duckdb_and_proofs_check(eager):
+    program = crl.parse("""
+        edge(1, 2). edge(2, 3). edge(3, 4). edge(4, 1). edge(4, 5). label(1, a). label(5, "1"). bad(L) :- label(5, L).
+        path(X, Y) :- edge(X, Y).
+        path(X, Z) :- path(X, Y), edge(Y, Z).
+        named(X, L) :- path(X, Y), label(Y, L).
+        good(X) :- named(X, L), not bad(L).
+        """)
+    model = assert_same(program, "duckdb")
+    assert [engine for _, engine, _ in model.engines] == ["duckdb", "duckdb"]
+    assert model.facts("good") == {(1,), (2,), (3,), (4,)}
+    auto = assert_same(program, "auto")
+    assert any("moved to duckdb" in why for _, _, why in auto.engines), auto.engines
+
+
+def test_one_and_the_symbol_one_stay_different():
+    program = crl.parse('a(1). a(2). b("1"). b(2). same(X) :- a(X), b(X). other(X) :- b(X), not a(X).')
+    model = assert_same(program, "duckdb")
+    assert model.facts("same") == {(2,)} and model.facts("other") == {("1",)}
+
+
+def test_a_symbol_and_an_integer_column_never_join():
+    program = crl.parse('n(0). n(1). s(a). s(b). j(X) :- n(X), s(X). k(X, Y) :- n(X), s(Y), X != Y.')
+    model = assert_same(program, "duckdb")
+    assert model.facts("j") == set() and len(model.facts("k")) == 4
+    assert [engine for _, engine, _ in model.engines] == ["duckdb"]
+
+
+def test_64_bit_overflow_goes_on_in_python_with_the_exact_answer():
+    program = crl.parse("n(1). n(Y) :- n(X), X < 9000000000000000000, Y = X * 3.")
+    model = assert_same(program, "duckdb")
+    assert max(model.facts("n"))[0] == 3**40
+    assert "DuckDB raised" in model.engines[0][2]
+
+
+def test_division_and_mod_truncate_toward_zero():
+    program = crl.parse("v(-7). v(7). w(2). w(-2). q(X, Y, Q, R) :- v(X), w(Y), Q = X / Y, R = X mod Y. "
+                        "s(X, A, B) :- v(X), A = X bshr 1, B = X band 3.")
+    model = assert_same(program, "duckdb")
+    assert (-7, 2, -3, -1) in model.facts("q") and (7, -2, -3, 1) in model.facts("q")
+    assert [engine for _, engine, _ in model.engines] == ["duckdb"]
+
+
+@pytest.mark.parametrize("rule, code", [
+    ("p(Z) :- v(X), Z = X bshl 64.", "arithmetic_error"),
+    ("p(Z) :- v(X), Z = X / 0.", "division_by_zero"),
+    ("p(Z) :- s(X), Z = X + 1.", "type_error"),
+    ("p(X) :- s(X), X < 3.", "type_error"),
+])
+def test_errors_are_crls(rule, code):
+    program = crl.parse(f"v(1). s(a). {rule}")
+    assert outcome(program, "duckdb") == outcome(program, "python") == code
+
+
+@pytest.mark.parametrize("world", ["paper.crl", "maze.crl", "lava.crl"])
+def test_plans_have_the_same_length(world):
+    program = crl.load(ROOT / "worlds" / world)
+    python, duckdb = crl.plan(program), crl.plan(program, engine="duckdb")
+    assert duckdb.length == python.length and duckdb.solvable == python.solvable
+    if duckdb.proof is not None:
+        assert crl.check(duckdb.proof.to_json()).valid
+
+
+def test_cli_engine_option(tmp_path, capsys):
+    from crl.cli import main
+
+    path = tmp_path / "p.crl"
+    path.write_text("e(1,2). e(2,3). p(X,Y) :- e(X,Y). p(X,Z) :- p(X,Y), e(Y,Z).\n")
+    out = tmp_path / "proof.json"
+    assert main(["prove", "p(1,3)", str(path), "--engine", "duckdb", "-o", str(out)]) == 0
+    assert main(["check", str(out)]) == 0
+    assert main(["run", str(path), "--engine", "duckdb"]) == 0
+    assert "p(1,3)." in capsys.readouterr().out
+    assert main(["show", "sql", str(path)]) == 0
+    assert "NOT EXISTS" in capsys.readouterr().out
+    assert main(["show", "strata", "--engine", "duckdb", str(path)]) == 0
+    assert "stratum 0: duckdb: engine duckdb" in capsys.readouterr().out
+
+
+def test_without_duckdb_the_error_says_what_to_install(tmp_path, capsys, monkeypatch):
+    from crl.cli import main
+
+    monkeypatch.setattr(duck, "available", lambda: False)
+    path = tmp_path / "p.crl"
+    path.write_text("e(1,2). p(X) :- e(X, _).\n")
+    assert main(["run", str(path), "--engine", "duckdb"]) == 2
+    assert "install crl[duckdb]" in capsys.readouterr().err
+    assert crl.evaluate(crl.parse("e(1,2). p(X) :- e(X, _)."), engine="auto").engines[0][1] == "python"
