@@ -125,3 +125,18 @@ def test_the_architecture_map_has_a_row_for_every_room():
     rooms = {p.name + "/" if p.is_dir() else p.name for p in ROOT.iterdir()
              if (p.is_dir() and (p / "__init__.py").exists()) or (p.suffix == ".py" and p.stem != "__init__")}
     assert sorted(room for room in rooms if f"| `crl/{room}` |" not in text) == []
+
+
+# The optional engines' packages, and the one module of the engine layer that may import each (crl[duckdb]).
+OPTIONAL = {"duckdb": "engine/duck.py", "numpy": "engine/duck.py"}
+
+
+@pytest.mark.parametrize("path", FILES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_optional_engines_are_imported_in_one_place(path):
+    rel = str(path.relative_to(ROOT))
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+            [node.module] if isinstance(node, ast.ImportFrom) and node.module and not node.level else []
+        for name in names:
+            top = name.split(".")[0]
+            assert top not in OPTIONAL or OPTIONAL[top] == rel, f"crl/{rel} imports {name}"

@@ -474,7 +474,7 @@ def sql_text(program: Program, *, proofs: bool = True) -> list[str]:
             lines.append(f"-- {schema.table(pred)}: {shown}/{len(schema.kinds[pred])}, columns "
                          + ", ".join(f"c{p} {k}" for p, k in enumerate(schema.kinds[pred])))
             if plan.once[pred]:
-                lines.append(f"-- iteration 1 (every rule over all facts):")
+                lines.append("-- iteration 1 (every rule over all facts):")
                 lines.append(plan.step(pred, plan.once[pred], 1) + ";")
             if plan.per_delta[pred]:
                 lines.append("-- iteration i > 1 (one variant per body atom of the stratum, reading its delta _d):")
