@@ -107,7 +107,6 @@ _CASES = [param for mark in test_conformance.test_conformance.pytestmark if mark
 
 @pytest.mark.parametrize("case", _CASES)
 def test_conformance_suite_on_duckdb(case):
-    case = case.values[0]
     if case.expect_error is not None:
         return  # refused while parsing or checking, before any engine runs
     program = _Engine(_uses_lowercase_variables(case), "duckdb").evaluate(case.program)
