@@ -34,16 +34,19 @@ def sees(world, pos) -> tuple:
     return tuple(sorted(out))
 
 
-def _split(maps, pairs) -> dict:
+def _split(maps, pairs, seen: dict) -> dict:
     groups = defaultdict(list)
     for w, state in pairs:
-        groups[(sees(maps[w], state[0]), state[2])].append((w, state))
+        if (w, state[0]) not in seen:  # what a world observes in a cell, worked out once
+            seen[(w, state[0])] = sees(maps[w], state[0])
+        groups[(seen[(w, state[0])], state[2])].append((w, state))
     return {label: frozenset(group) for label, group in groups.items()}
 
 
 def contingent_depth(maps: list) -> int | None:
     """The fewest moves a policy needs, in the worst world, to reach a goal in every world; None if none can."""
-    roots = _split(maps, [(w, _start(world)) for w, world in enumerate(maps)])
+    seen: dict = {}
+    roots = _split(maps, [(w, _start(world)) for w, world in enumerate(maps)], seen)
     children: dict = {}
     queue = deque(roots.values())
     while queue:
@@ -56,7 +59,7 @@ def contingent_depth(maps: list) -> int | None:
         for move in MOVES:
             after = [(w, _step(maps[w], state, move)) for w, state in belief]
             if all(state is not None for _, state in after):
-                children[belief][move] = list(_split(maps, after).values())
+                children[belief][move] = list(_split(maps, after, seen).values())
                 queue.extend(children[belief][move])
     inf = float("inf")
     value = {b: 0 if next(iter(b))[1][2] else inf for b in children}

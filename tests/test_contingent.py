@@ -62,16 +62,12 @@ def test_worst_case_is_the_and_or_optimum(planned, seed):
     assert worst == result.depth
     assert result.invalid_actions == 0 and all(reached for _, _, reached in result.replays)
     assert len(bundle_proofs(bundle)) == len(maps)  # the checker reads the tree and ties each proof to it
+    if seed % 10 == 0:  # each proof checked against its own world's program following its branch
+        assert all(r.valid for r in api.check_contingent(bundle, program))
+        return
     for proof in bundle["proofs"]:
         checked = crl.check(proof)
         assert checked.valid, checked.message
-
-
-@pytest.mark.parametrize("seed", [s for s in SEEDS if s % 10 == 0])
-def test_each_proof_is_of_its_own_world_and_branch(planned, seed):
-    _, program, result = planned[seed]
-    if result.solvable:
-        assert all(r.valid for r in api.check_contingent(api.contingent_json(result), program))
 
 
 def _rejected(bundle, program) -> bool:

@@ -89,6 +89,7 @@ class _Writer:
         self.delta_source: str | None = None  # what a "delta" scan loops over, when not the relation's delta
         self.calls: list[tuple[int, str]] = []  # nested functions to call, with the indent of the call
         self.var_names: dict[str, str] = {}
+        self.recipe: list[tuple] = []  # how to rebuild `env` for other relations: (env name, kind, what)
 
     def var(self, name: str) -> str:
         """The Python name of a rule variable: `v_X` for a strict identifier, else a numbered one."""
@@ -121,6 +122,7 @@ class _Writer:
             self.names[key] = name
             value = make()
             self.env[f"_{name}"] = value
+            self.recipe.append((f"_{name}", "value", value))
             self.prelude.append(f"{name} = _{name}")
         return self.names[key]
 
@@ -138,6 +140,7 @@ class _Writer:
             name = f"{attr}_{len(self.names)}"
             self.names[key] = name
             self.env[f"_R{name}"] = rel
+            self.recipe.append((f"_R{name}", "relation", rel.name))
             self.prelude.append(f"{name} = _R{name}.{attr}")
         return self.names[key]
 
@@ -147,6 +150,7 @@ class _Writer:
             name = f"idx_{len(self.names)}"
             self.names[key] = name
             self.env[f"_{name}"] = rel.index(positions)
+            self.recipe.append((f"_{name}", "index", (rel.name, positions)))
             self.prelude.append(f"{name} = _{name}")
         return self.names[key]
 
@@ -285,6 +289,56 @@ def compile_variant(clause: Clause, delta_index: int | None, relations: dict[str
     complete, so a negation of an empty one is dropped and an atom over an empty one means
     the variant can never fire (as does, in the first pass, an atom over any empty relation).
     """
+    shared = relations.get(clause.head.pred) is head
+    if shared:
+        key = (id(clause), delta_index, proofs, frozenset(changing),
+               tuple(not relations[lit.pred].facts if lit.pred in relations else None for lit in _atoms(clause)))
+        made = _VARIANTS.get(key)
+        if made is not None and made[0] is clause:
+            return _rebind(made, relations)
+    compiled, recipe = _compile_variant(clause, delta_index, relations, head, proofs, changing)
+    if shared:
+        if len(_VARIANTS) >= _MAX_VARIANTS:
+            _VARIANTS.clear()
+        _VARIANTS[key] = (clause, compiled, recipe)
+    return compiled
+
+
+# Compiled variants by rule and by what their code depends on (which relations are empty, which
+# still grow): programs that share their rules, such as the possible worlds of one program
+# (crl/program/worlds.py), evaluate them with code generated once, rebound to their own relations.
+_VARIANTS: dict = {}
+_MAX_VARIANTS = 8192
+
+
+def _atoms(clause: Clause):
+    for lit in clause.body:
+        if isinstance(lit, n.Atom):
+            yield lit
+        elif isinstance(lit, n.Negation):
+            yield lit.atom
+
+
+def _rebind(made, relations: dict[str, Relation]) -> Compiled:
+    clause, compiled, recipe = made
+    if compiled.run is _never:
+        return compiled
+    env = dict(_RUNTIME)
+    for name, kind, what in recipe:
+        if kind == "value":
+            env[name] = what
+        elif kind == "relation":
+            env[name] = relations[what]
+        else:
+            env[name] = relations[what[0]].index(what[1])
+    env["arith"] = arith
+    env["_fault"] = lambda fault: _evaluation_error(clause, fault)
+    exec(_code(compiled.source, f"<crl rule r{int(clause.id)}>"), env)
+    return Compiled(clause, compiled.delta_index, compiled.steps, compiled.source, env["run"])
+
+
+def _compile_variant(clause: Clause, delta_index: int | None, relations: dict[str, Relation],
+                     head: Relation, proofs: bool, changing) -> tuple[Compiled, list]:
     steps = plan_rule(clause, delta_index)
     w = _Writer(clause, relations, head, changing)
     # An atom over an empty relation that stays empty while this code runs means the variant
@@ -298,7 +352,7 @@ def compile_variant(clause: Clause, delta_index: int | None, relations: dict[str
     if dead:
         index = clause.body.index(dead[0])
         source = f"# {_shape(clause, w)}: never fires, body atom #{index} is over a complete, empty relation\n"
-        return Compiled(clause, delta_index, steps, source, _never)
+        return Compiled(clause, delta_index, steps, source, _never), []
     fact_var: dict[int, str] = {}
     _emit_steps(w, steps, set(), fact_var)
     target_facts = w.facts_of(head)
@@ -312,7 +366,7 @@ def compile_variant(clause: Clause, delta_index: int | None, relations: dict[str
     w.close_calls()
     variant = "all facts" if delta_index is None else f"delta of body atom {int(delta_index) + 1}"
     source, run = _finish(w, variant, "run()")
-    return Compiled(clause, delta_index, steps, source, run)
+    return Compiled(clause, delta_index, steps, source, run), w.recipe
 
 
 def compile_probe(clause: Clause, along, relations: dict[str, Relation]) -> Compiled:

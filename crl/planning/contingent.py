@@ -44,7 +44,7 @@ from crl.program import Program, build
 from crl.program.program import _dynamics_items
 from crl.proof import Proof, extract
 
-BRANCH_PREDICATES = ("follow_at", "follow_move", "follow_sees", "follow_wrong", "follow_ok", "follow_length",
+BRANCH_PREDICATES = ("sense_near", "follow_at", "follow_move", "follow_sees", "follow_wrong", "follow_ok", "follow_length",
                      "follow_goal")
 MAX_BELIEF_STATES = 2_000_000
 """The most belief states a contingent search expands before it refuses (each is a set of world states)."""
@@ -97,15 +97,19 @@ class ContingentPlan:
 def sense_rules() -> str:
     """The default observation: in a cell the agent can stand on, what each cell next to it is,
     `sense(X, Y, D, floor, none)`, `sense(X, Y, D, key, K)` or `sense(X, Y, D, door, K)` with K the key's
-    letter (no fact for a direction: a wall, the map's edge, or a cell the world blocks)."""
+    letter (no fact for a direction: a wall, the map's edge, or a cell the world blocks).
+
+    The neighbours come first, `sense_near(X, Y, D, X2, Y2)`, so that each rule looks its neighbour up by
+    its coordinates: a checker that joins a rule's atoms before its arithmetic (crl/checker) then reads
+    each map cell once, not every pair of cells."""
     lines = []
     for move, (dx, dy) in DIRECTIONS.items():
         for place in ("floor(X, Y)", "door(_, X, Y)"):
-            near = f"{place}, X2 = X + {dx}, Y2 = Y + {dy}"
-            lines += [f"sense(X, Y, {move}, floor, none) :- {near}, floor(X2, Y2), not key(_, X2, Y2), "
-                      "not blocked(X2, Y2).",
-                      f"sense(X, Y, {move}, key, K) :- {near}, key(K, X2, Y2), not blocked(X2, Y2).",
-                      f"sense(X, Y, {move}, door, K) :- {near}, door(K, X2, Y2), not blocked(X2, Y2)."]
+            lines.append(f"sense_near(X, Y, {move}, X2, Y2) :- {place}, X2 = X + {dx}, Y2 = Y + {dy}.")
+    near = "sense_near(X, Y, D, X2, Y2)"
+    lines += [f"sense(X, Y, D, floor, none) :- {near}, floor(X2, Y2), not key(_, X2, Y2), not blocked(X2, Y2).",
+              f"sense(X, Y, D, key, K) :- {near}, key(K, X2, Y2), not blocked(X2, Y2).",
+              f"sense(X, Y, D, door, K) :- {near}, door(K, X2, Y2), not blocked(X2, Y2)."]
     return "\n".join(lines) + "\n"
 
 

@@ -47,6 +47,7 @@ class Worlds:
         self.base = items
         self.options = choices
         self.first = None  # world 0's Program, set by `build`: every other world shares its rules
+        self._facts0 = None
 
     def __len__(self) -> int:
         count = 1
@@ -128,7 +129,9 @@ class Worlds:
         if index == 0:
             return base
         mine, world = self.facts(index)
-        theirs, _ = self.facts(0)
+        if self._facts0 is None:  # world 0's facts: every other world is told apart from them
+            self._facts0 = self.facts(0)[0]
+        theirs = self._facts0
         for pred in theirs:  # a grid predicate with no row in this world (no key drawn) is empty in it
             mine.setdefault(pred, set())
         for pred, rows in mine.items():

@@ -14,7 +14,6 @@ sorted keys, no whitespace, UTF-8.
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
 import weakref
@@ -123,7 +122,7 @@ def proof_json(proof) -> dict:
                 "premises": list(node.premises),
                 "checks": [{"op": op, "left": left, "right": right} for op, left, right in node.checks],
             })
-    data = copy.deepcopy(program_json(program))  # the cache is the program's; a caller may edit its copy
+    data = _copied(program_json(program))  # the cache is the program's; a caller may edit its copy
     return {
         "format": FORMAT,
         "version": VERSION,
@@ -134,6 +133,15 @@ def proof_json(proof) -> dict:
         "extensions": _extensions(proof),
         "nodes": nodes,
     }
+
+
+def _copied(data):
+    """A copy of JSON data (dicts, lists, and immutable scalars), several times faster than a deep copy."""
+    if type(data) is dict:
+        return {key: _copied(value) for key, value in data.items()}
+    if type(data) is list:
+        return [_copied(value) for value in data]
+    return data
 
 
 def _carried(node) -> None:
