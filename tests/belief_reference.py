@@ -1,6 +1,7 @@
 """An independent conformant planner for tests: breadth-first search over belief states.
 
-Reads a world's text itself (the map, `legend "c" one_of(...)` entries, and `one_of { rock(X, Y); ... }`
+Reads a world's text itself (the map, `legend "c" one_of(...)` and `legend "c" one_cell(a, b)` entries
+(exactly one c cell is a, the others b: one choice among the c cells, row by row), and `one_of { rock(X, Y); ... }`
 blocks that the test worlds pair with `blocked(X, Y) :- rock(X, Y).`) and knows nothing of crl. The
 possible worlds are enumerated in the order docs/worlds.md gives: `one_of` blocks first, then each
 uncertain legend character's cells (entries in source order, each row by row), as a mixed-radix
@@ -20,11 +21,11 @@ MOVES = {"up": (0, -1), "down": (0, 1), "left": (-1, 0), "right": (1, 0)}
 
 
 def read(text: str) -> tuple[list[str], list[tuple[str, tuple[str, ...]]], list[list[tuple[int, int]]]]:
-    """The map rows, the uncertain legend entries (char, options) and the one_of blocks of rock cells."""
+    """The map rows, the uncertain legend entries (char, options, one_cell) and the one_of blocks of rock cells."""
     body = text[text.index("grid {") + len("grid {"):]
     rows = body[:body.index("}")].strip("\n").split("\n")
-    legends = [(char, tuple(re.findall(r'"(.)"', options)))
-               for char, options in re.findall(r'legend "(.)" one_of\(([^)]*)\)', text)]
+    legends = [(char, tuple(re.findall(r'"(.)"', options)), kind == "one_cell")
+               for char, kind, options in re.findall(r'legend "(.)" (one_of|one_cell)\(([^)]*)\)', text)]
     blocks = [[(int(x), int(y)) for x, y in re.findall(r"rock\((\d+), *(\d+)\)", block)]
               for block in re.findall(r"one_of \{([^}]*)\}", text)]
     return rows, legends, blocks
@@ -34,11 +35,14 @@ def worlds(text: str) -> list[tuple[list[str], set]]:
     """Every possible world as (map rows, blocked cells), in the documented order."""
     rows, legends, blocks = read(text)
     choices: list[list] = [[("rock", cell) for cell in block] for block in blocks]
-    for char, options in legends:
-        for y, row in enumerate(rows):
-            for x, c in enumerate(row):
-                if c == char:
-                    choices.append([("cell", (x, y, option)) for option in options])
+    for char, options, one_cell in legends:
+        cells = [(x, y) for y, row in enumerate(rows) for x, c in enumerate(row) if c == char]
+        if one_cell:  # one choice: which cell is the first character, every other cell being the second
+            choices.append([("cells", [(x, y, options[0] if (x, y) == pick else options[1]) for x, y in cells])
+                            for pick in cells])
+            continue
+        for x, y in cells:
+            choices.append([("cell", (x, y, option)) for option in options])
     out = []
     for picks in itertools.product(*reversed(choices)):
         picks = list(reversed(picks))
@@ -48,8 +52,8 @@ def worlds(text: str) -> list[tuple[list[str], set]]:
             if kind == "rock":
                 blocked.add(what)
             else:
-                x, y, option = what
-                grid[y][x] = option
+                for x, y, option in (what if kind == "cells" else [what]):
+                    grid[y][x] = option
         out.append((["".join(row) for row in grid], blocked))
     return out
 

@@ -2,7 +2,8 @@
 
 `uncertain_world(seed)` is a small map (a start on the left, a goal on the right, maybe a key and
 its door) where some cells are uncertain, `?` a wall or floor and `!` key b, door B or floor, and
-maybe a `one_of` block of rocks (blocked cells): between 2 and 64 possible worlds.
+maybe a `one_of` block of rocks (blocked cells), and maybe an unknown start, `*` cells of which exactly
+one is `S` (`one_cell`): between 2 and 64 possible worlds.
 """
 
 from __future__ import annotations
@@ -45,9 +46,19 @@ def uncertain_world(seed: int) -> str:
         x, y = free.pop()
         grid[y][x] = "?"
         marks.add("?")
+    if rng.random() < 0.3:  # an unknown start: the agent is in one of 2-3 `*` cells, S's among them
+        k = rng.choice([2, 3])
+        if count * k <= MAX_WORLDS and len(free) >= k - 1:
+            grid[sy][sx] = "*"
+            for _ in range(k - 1):
+                x, y = free.pop()
+                grid[y][x] = "*"
+            marks.add("*")
     text = "grid {\n" + "\n".join("".join(row) for row in grid) + "\n}\n"
     if "?" in marks:
         text += 'legend "?" one_of("#", ".").\n'
     if "!" in marks:
         text += 'legend "!" one_of("b", "B", ".").\n'
+    if "*" in marks:
+        text += 'legend "*" one_cell("S", ".").\n'
     return text + rules

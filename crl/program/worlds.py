@@ -1,7 +1,9 @@
 """Uncertain input -> the set W of possible worlds, each an ordinary list of items.
 
-Owns: reading the two forms of uncertainty (`one_of { ... }` among facts, and a legend
-character `legend "?" one_of("#", ".")` whose every cell is one of several map characters),
+Owns: reading the forms of uncertainty (`one_of { ... }` among facts, a legend character
+`legend "?" one_of("#", ".")` whose every cell is one of several map characters, and
+`legend "s" one_cell("S", ".")`: exactly one of its cells is the first character, e.g. an unknown
+start among several cells, the others the second),
 counting W, refusing past `MAX_WORLDS`, and naming each world by its choices.
 Does not own: building a world's program (`crl.program.build` does, one world at a time) or
 any reasoning across worlds (crl/planning/conformant.py, crl/api.py).
@@ -32,6 +34,11 @@ class Choice:
     facts: tuple[tuple[n.Rule, ...], ...] = ()   # one_of: the facts of each alternative
     cell: tuple[int, int] | None = None          # an uncertain map cell (x, y)
     chars: tuple[str, ...] = ()                  # ... and the characters it may be
+    drawn: tuple = ()                            # one_cell: per option, the ((x, y), char) of every cell
+
+    @property
+    def on_map(self) -> bool:
+        return self.cell is not None or bool(self.drawn)
 
 
 class Worlds:
@@ -71,7 +78,9 @@ class Worlds:
         """The items of world `index`: a program without uncertainty."""
         picks = self.picks(index)
         cells = {c.cell: c.chars[p] for c, p in zip(self.options, picks) if c.cell is not None}
-        blocks = iter([c.facts[p] for c, p in zip(self.options, picks) if c.cell is None])
+        for c, p in zip(self.options, picks):
+            cells.update(c.drawn[p] if c.drawn else ())
+        blocks = iter([c.facts[p] for c, p in zip(self.options, picks) if not c.on_map])
         out: list[n.Item] = []
         for item in self.base:
             if isinstance(item, n.OneOf):
@@ -102,7 +111,7 @@ class Worlds:
         if grids:
             legends = [item for item in items if isinstance(item, n.Legend)]
             world, rows = _decode_grid(grids[0], legends, _mentioned(_dynamics_items() + items))
-            if any(c.cell is not None for c in self.options):
+            if any(c.on_map for c in self.options):
                 for pred, found in rows.items():
                     out.setdefault(pred, set()).update(found)
         return out, world
@@ -174,6 +183,17 @@ def possible_worlds(items: list[n.Item]) -> Worlds | None:
         if not cells:
             raise WorldError(f"the map has no {entry.char!r} cell", entry.span,
                              hint=f"draw {entry.char!r} where the map is uncertain, or drop the entry")
+        if entry.one_cell:
+            if len(entry.options) != 2:
+                raise WorldError("a one_cell entry names two characters: the one cell's, and the others'", entry.span,
+                                 hint='write e.g. legend "s" one_cell("S", ".") for a start in one of the s cells.')
+            if len(cells) < 2:
+                raise WorldError(f"one_cell needs at least two {entry.char!r} cells, the map has one", entry.span,
+                                 hint=f"draw {entry.options[0]!r} there instead, or draw more {entry.char!r} cells")
+            one, rest = entry.options
+            choices.append(Choice(tuple(f"cell ({x}, {y}) is {one!r}" for x, y in cells), entry.span,
+                                  drawn=tuple(tuple((c, one if c == pick else rest) for c in cells) for pick in cells)))
+            continue
         for cell in cells:
             choices.append(Choice(tuple(f"cell ({cell[0]}, {cell[1]}) is {option!r}" for option in entry.options),
                                   entry.span, cell=cell, chars=entry.options))

@@ -231,14 +231,16 @@ class Legend:
 
 @dataclass(frozen=True)
 class LegendChoice:
-    """`legend "?" one_of("#", ".").`: each `char` cell of the map is, in a possible world, one of `options`."""
+    """`legend "?" one_of("#", ".").`: each `char` cell of the map is, in a possible world, one of `options`.
+    `legend "s" one_cell("S", ".").` (`one_cell`): exactly one `char` cell is the first option, the others the second."""
 
     char: str
     options: tuple[str, ...]
     span: Span | None = field(default=None, compare=False)
+    one_cell: bool = False
 
     def __str__(self) -> str:
-        return f"legend {_quoted(self.char)} one_of({', '.join(map(_quoted, self.options))})."
+        return f"legend {_quoted(self.char)} {'one_cell' if self.one_cell else 'one_of'}({', '.join(map(_quoted, self.options))})."
 
 
 @dataclass(frozen=True)

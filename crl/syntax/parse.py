@@ -182,10 +182,11 @@ class _ToNodes(Transformer):
         return n.Legend(_unescape(char, self._tok(char)), pred.pred, self._span(meta))
 
     def legend_choice(self, meta, _keyword, char, name, *options):
-        if name.pred != "one_of":
-            raise ParseError(f"a legend entry with options reads one_of(...), not {name.pred}(...)", name.span,
-                             hint='write e.g. legend "?" one_of("#", ".").')
-        return n.LegendChoice(_unescape(char), tuple(_unescape(o) for o in options), self._span(meta))
+        if name.pred not in ("one_of", "one_cell"):
+            raise ParseError(f"a legend entry with options reads one_of(...) or one_cell(...), not {name.pred}(...)",
+                             name.span, hint='write e.g. legend "?" one_of("#", ".") or legend "s" one_cell("S", ".").')
+        return n.LegendChoice(_unescape(char), tuple(_unescape(o) for o in options), self._span(meta),
+                              one_cell=name.pred == "one_cell")
 
     def one_of(self, meta, _keyword, *alternatives):
         return n.OneOf(tuple(alternatives), self._span(meta))
