@@ -24,6 +24,7 @@ import sys
 from itertools import repeat
 from pathlib import Path
 
+from crl import collector
 from crl.errors import InputError, ProgramError, Source, Span
 from crl.program.arith import INT_LIMIT, MAX_DIGITS
 from crl.syntax import nodes as n
@@ -41,6 +42,9 @@ _NOT_DIGITS = re.compile(r"[^-0-9]")
 _CRL_STRING = re.compile(r'"(?:[^"\\\n]|\\.)*"\Z')
 _CSV_FIELD = re.compile(r'"((?:[^"]|"")*)"(?=,|\Z)|([^,"]*)(?=,|\Z)')
 _PREDICATE = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
+# For bytes.translate: every byte but the separator and the newline, deleted (UTF-8 never encodes
+# another character with the bytes of tab, comma or newline).
+_NOT_SEPARATORS = {sep: bytes(b for b in range(256) if b not in (ord(sep), ord("\n"))) for sep in ("\t", ",")}
 
 
 class _Bad(Exception):
@@ -72,6 +76,12 @@ def read_facts(path: Path, shown: str, arity: int | None, *, pred: str, span: Sp
     if arity == 0:
         raise ProgramError(f"{pred} has no arguments, and a fact file holds facts of one or more", span,
                            code="arity_mismatch", hint=f"write the fact `{pred}.` in the program instead")
+    with collector.paused():  # millions of tuples: the cyclic collector would walk them again and again
+        return _decode(data, kind, path, shown, arity, pred, span, where)
+
+
+def _decode(data: bytes, kind: str, path: Path, shown: str, arity: int | None, pred: str, span: Span | None,
+            where: Span | None) -> set[tuple]:
     if kind == "parquet":
         return _parquet(path, shown, arity, pred, span)
     try:
@@ -106,23 +116,27 @@ def _text(text: str, shown: str, arity: int | None, pred: str, where: Span | Non
         text = text.replace("\r\n", "\n").removesuffix("\r")
     source = Source(shown, text)
     body = text.removesuffix("\n")
-    lines = body.split("\n")
-    blank = "" in lines
-    if blank:
-        lines = [line for line in lines if line]
+    end = body.find("\n")
+    guess = arity if arity is not None else (body if end < 0 else body[:end]).count(sep) + 1
+    irregular = not (body and not (sep == "," and '"' in text) and _regular(body, sep, guess))
+    if not irregular:
+        arity = guess
+    else:  # blank lines, quoted CSV fields or a line of the wrong arity: line by line
+        lines = [line for line in body.split("\n") if line]
         if not lines:
             return set()
-    if sep == "," and '"' in text:
-        return _quoted_csv(lines, source, arity, pred, where)
-    if arity is None:
-        arity = lines[0].count(sep) + 1
-    if set(map(str.count, lines, repeat(sep))) != {arity - 1}:
-        _locate_arity(source, arity, pred, where, sep)
+        if sep == "," and '"' in text:
+            return _quoted_csv(lines, source, arity, pred, where)
+        arity = lines[0].count(sep) + 1 if arity is None else arity
+        if set(map(str.count, lines, repeat(sep))) != {arity - 1}:
+            _locate_arity(source, arity, pred, where, sep)
     # Every line has `arity` fields, so the fields of the whole file, in order, are the rows' values
     # one after another. Intermediate lists are dropped as soon as they are used: they, not the
     # rows, set the peak memory of a large file.
-    fields = (sep.join(lines) if blank else body.replace("\n", sep)).split(sep)
-    del lines, body
+    fields = (sep.join(lines) if irregular else body.replace("\n", sep)).split(sep)
+    del body
+    if irregular:
+        del lines
     columns = [fields[j::arity] for j in range(arity)]
     del fields
     try:
@@ -131,6 +145,18 @@ def _text(text: str, shown: str, arity: int | None, pred: str, where: Span | Non
     except _Bad as bad:
         raise _locate_value(source, bad, sep) from None
     return set(zip(*columns))
+
+
+def _regular(body: str, sep: str, arity: int) -> bool:
+    """Whether every line of `body` (no final newline) has exactly `arity` fields and none is blank:
+    the file's separators and newlines, in order, must be `arity - 1` separators then a newline, repeated.
+    Compared as bytes at C speed, without a list of lines."""
+    if body.startswith("\n") or "\n\n" in body:
+        return False
+    marks = body.encode().translate(None, _NOT_SEPARATORS[sep])
+    lines = marks.count(b"\n") + 1
+    line = sep.encode() * (arity - 1) + b"\n"
+    return len(marks) + 1 == len(line) * lines and marks + b"\n" == line * lines
 
 
 def _column(column: list[str], quoting: bool) -> list:
