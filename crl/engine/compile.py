@@ -30,7 +30,7 @@ import re
 from dataclasses import dataclass
 
 from crl.engine.joins import JoinStep, plan_rule
-from crl.engine.relation import Relation
+from crl.engine.relation import Derived, Relation
 from crl.errors import EvaluationError, InternalError, ProgramError
 from crl.program import arith
 from crl.program.clauses import Clause
@@ -142,12 +142,14 @@ class _Writer:
         return self.names[key]
 
     def index_of(self, rel: Relation, positions: tuple[int, ...]) -> str:
+        # Asked for when the function first runs, not when it is compiled: a variant that never
+        # runs (its delta stays empty) builds no index, and an index is built once, then kept.
         key = ("index", id(rel), positions)
         if key not in self.names:
             name = f"idx_{len(self.names)}"
             self.names[key] = name
-            self.env[f"_{name}"] = rel.index(positions)
-            self.prelude.append(f"{name} = _{name}")
+            self.env[f"_{name}"] = rel.index
+            self.prelude.append(f"{name} = _{name}({tuple(int(p) for p in positions)!r})")
         return self.names[key]
 
     def expr(self, term: n.Term) -> tuple[str, bool]:
@@ -278,8 +280,11 @@ _STEP_WRITERS = {"scan": _Writer.scan, "member": _Writer.member, "absent": _Writ
 
 
 def compile_variant(clause: Clause, delta_index: int | None, relations: dict[str, Relation],
-                    head: Relation, proofs: bool, changing=frozenset()) -> Compiled:
+                    head: Relation, proofs: bool, changing=frozenset(), clock=None) -> Compiled:
     """Compile the variant of `clause` whose atom `delta_index` reads the delta (None: every atom reads facts).
+
+    `clock`: with proofs, a one-element list holding the current iteration; provenance is then
+    recorded compactly, as one `Derived(rule id, iteration)` per run shared by every tuple written.
 
     `changing`: the predicates evaluated together with this rule; every other relation is
     complete, so a negation of an empty one is dropped and an atom over an empty one means
@@ -304,7 +309,11 @@ def compile_variant(clause: Clause, delta_index: int | None, relations: dict[str
     target_facts = w.facts_of(head)
     target_new = w.attr_of(head, "new")
     w.emit(f"t = {w.tuple_of(clause.head.args)}")
-    if proofs:
+    if proofs and clock is not None:
+        w.env["_Derived"], w.env["_clock"] = Derived, clock
+        w.prelude.append(f"mark = _Derived({int(clause.id)}, _clock[0])")
+        w.emit(f"if t not in {target_facts} and t not in {target_new}: {target_new}[t] = mark")
+    elif proofs:
         prov = _provenance(clause, fact_var)
         w.emit(f"if t not in {target_facts} and t not in {target_new}: {target_new}[t] = {prov}")
     else:
@@ -331,7 +340,7 @@ def compile_probe(clause: Clause, along, relations: dict[str, Relation]) -> Comp
         head_vars = [a.name for a in clause.head.args if isinstance(a, n.Var)]
         steps = plan_rule(clause, None, prebound=head_vars)
     elif along is None:
-        steps = plan_rule(clause, None)
+        steps = plan_rule(clause, None, once=False)
     else:
         lit = clause.body[along]
         planned = clause

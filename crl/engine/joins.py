@@ -76,12 +76,16 @@ def _solve(lit: n.Comparison, bound: set[str]):
     return None
 
 
-def plan_rule(clause: Clause, delta_index: int | None, prebound=()) -> list[JoinStep]:
+def plan_rule(clause: Clause, delta_index: int | None, prebound=(), once: bool | None = None) -> list[JoinStep]:
     """The order of the body of `clause` when the atom at `delta_index` reads the delta.
 
     `prebound`: variables known before the body is matched (the head's, when the derivations
-    of a given fact are enumerated).
+    of a given fact are enumerated). `once`: the plan runs once (default: when no atom reads
+    the delta and nothing is prebound, as in a layer's first pass); its outermost loop then
+    scans the facts and tests the constants, since building an index for one lookup costs more
+    than one pass (5 million input facts: about 0.3 s against 4 s).
     """
+    once = delta_index is None and not prebound if once is None else once
     bound: set[str] = set(prebound)
     steps: list[JoinStep] = []
     remaining = list(range(len(clause.body)))
@@ -95,6 +99,8 @@ def plan_rule(clause: Clause, delta_index: int | None, prebound=()) -> list[Join
             steps.append(JoinStep("scan", atom, i, "delta", ()))
         elif len(positions) == atom.arity:
             steps.append(JoinStep("member", atom, i, "facts", positions))
+        elif once and not any(step.kind == "scan" for step in steps):
+            steps.append(JoinStep("scan", atom, i, "facts", ()))  # the outermost loop, run once: filtered
         else:
             steps.append(JoinStep("scan", atom, i, "facts", positions))
         bound.update(_atom_vars(atom))
