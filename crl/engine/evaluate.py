@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from crl import collector
 from crl.engine.compile import Compiled, _never, compile_variant
 from crl.engine.model import Model
-from crl.engine.relation import Relation
+from crl.engine.relation import Derived, Relation
 from crl.errors import EvaluationError, UsageError
 from crl.program import Program
 from crl.program.arith import INT_LIMIT, MAX_DIGITS
@@ -54,8 +54,8 @@ def make_relations(program: Program) -> dict[str, Relation]:
     return relations
 
 
-def compile_layer(program: Program, layer, relations: dict[str, Relation], proofs: bool, scope=None):
-    """The compiled variants of a layer: those run once, and those run on each delta."""
+def compile_layer(program: Program, layer, relations: dict[str, Relation], proofs: bool, scope=None, clock=None):
+    """The compiled variants of a layer: those run once, and those run on each delta (`clock`: compile_variant)."""
     once: list[Compiled] = []
     per_delta: list[tuple[Relation, Compiled]] = []
     for clause in layer.rules:
@@ -63,10 +63,10 @@ def compile_layer(program: Program, layer, relations: dict[str, Relation], proof
             continue
         head = relations[clause.head.pred]
         changing = layer.predicates
-        once.append(compile_variant(clause, None, relations, head, proofs, changing))
+        once.append(compile_variant(clause, None, relations, head, proofs, changing, clock))
         for i, lit in enumerate(clause.body):
             if isinstance(lit, n.Atom) and lit.pred in layer.predicates:
-                compiled = compile_variant(clause, i, relations, head, proofs, changing)
+                compiled = compile_variant(clause, i, relations, head, proofs, changing, clock)
                 if compiled.run is not _never:
                     per_delta.append((relations[lit.pred], compiled))
     return once, per_delta
@@ -101,6 +101,10 @@ def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], 
     stats = Stats()
     complete = True
     scope = program.strata.cone(goals) if goals is not None else None
+    # Provenance as one Derived(rule, iteration) per rule run, premises found when a proof asks
+    # (Model.provenance); in full when the deltas are kept for incremental maintenance, which
+    # reads and replaces premises.
+    clock = [1] if proofs and not kept else None
     if stop_when is not None and stop_when not in program.derived():
         raise UsageError(f"stop_when={stop_when!r} is not derived by any rule of the program",
                          hint="evaluation can stop at a predicate that rules derive, e.g. a goal")
@@ -112,11 +116,13 @@ def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], 
         t0 = time.perf_counter()
         layer_stats = LayerStats(layer.index)
         stats.layers.append(layer_stats)
-        once, per_delta = compile_layer(program, layer, relations, proofs, scope)
+        once, per_delta = compile_layer(program, layer, relations, proofs, scope, clock)
         mine = [relations[p] for p in sorted(layer.predicates) if scope is None or p in scope]
         growing = _growing(layer.rules, {rel.name for rel in mine})
         recorded = [rel for rel in mine if rel.name in kept]
         before = sum(len(r) for r in mine)
+        if clock is not None:
+            clock[0] = 1
         for compiled in once:
             compiled.run()
         iteration = 1
@@ -130,6 +136,8 @@ def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], 
                 complete = False
                 break
             iteration += 1
+            if clock is not None:
+                clock[0] = iteration
             for rel, compiled in per_delta:
                 if rel.delta:
                     compiled.run()
@@ -189,7 +197,8 @@ def _check_sizes(growing: dict[str, list[Clause]], relations: dict[str, Relation
             for value in row:
                 if type(value) is int and not -INT_LIMIT < value < INT_LIMIT:
                     provenance = delta[row]
-                    clause = next((c for c in clauses if provenance and c.id == provenance[0]), clauses[0])
+                    rule = provenance.rule if isinstance(provenance, Derived) else provenance[0] if provenance else None
+                    clause = next((c for c in clauses if c.id == rule), clauses[0])
                     shown = ", ".join(f"<an integer of more than {MAX_DIGITS} digits>"
                                       if type(v) is int and not -INT_LIMIT < v < INT_LIMIT else n.format_value(v)
                                       for v in row)

@@ -10,10 +10,12 @@ caches about them (crl/proof/extract.py's `Lemmas`, owned by whoever extracts pr
 
 from __future__ import annotations
 
-from crl.engine.relation import Relation
-from crl.errors import EvaluationError, UsageError
+from crl.engine.compile import compile_probe
+from crl.engine.relation import Derived, Relation
+from crl.errors import EvaluationError, InternalError, UsageError
 from crl.program import Program
 from crl.program.query import Query, check_atom, matching, parse_query, shown_span
+from crl.syntax import nodes as n
 
 
 class Model:
@@ -25,6 +27,8 @@ class Model:
         self.complete = complete
         self.stats = stats
         self.scope: frozenset[str] | None = None  # the derived predicates evaluated, when restricted
+        self._found: dict[tuple, tuple] = {}  # (pred, args) -> premises found for a Derived provenance
+        self._probes: dict[int, tuple] = {}   # rule id -> its compiled probe, and its premises of the layer
 
     def relation(self, pred: str) -> Relation | None:
         return self._relations.get(pred)
@@ -53,7 +57,35 @@ class Model:
 
     def provenance(self, pred: str, args: tuple):
         """None for an input fact, `(rule id, premise tuple, ...)` for a derived one; KeyError if absent."""
-        return self._relations[pred].facts[tuple(args)]
+        args = tuple(args)
+        prov = self._relations[pred].facts[args]
+        if type(prov) is Derived:
+            found = self._found.get((pred, args))
+            return found if found is not None else self._premises(pred, args, prov)
+        return prov
+
+    def _premises(self, pred: str, args: tuple, mark: Derived) -> tuple:
+        """The premises of a tuple recorded as `mark`: the first derivation by its rule whose premises of
+        its own layer all have a lower rank, as the derivation evaluation found had. Its height is then
+        the tuple's rank, as a recorded first derivation's is (crl/engine/evaluate.py)."""
+        probes = self._probes
+        entry = probes.get(mark.rule)
+        if entry is None:
+            clause = next(c for c in self.program.rules if c.id == mark.rule)
+            layer = self.program.strata.layers[self.program.strata.layer_of(pred)].predicates
+            preds = [lit.pred for lit in clause.body if isinstance(lit, n.Atom)]
+            own = [k for k, p in enumerate(preds, 1) if p in layer]
+            entry = probes[mark.rule] = (compile_probe(clause, "head", self._relations).run,
+                                         [(k, self._relations[preds[k - 1]].facts) for k in own])
+        run, own = entry
+        out: list = []
+        run([args], out)
+        for _, prov in out:
+            if all(_rank(facts[prov[k]]) < mark.rank for k, facts in own):
+                self._found[(pred, args)] = prov
+                return prov
+        raise InternalError(f"no derivation of {n.format_fact(pred, args)} of rank below {mark.rank} by rule "
+                            f"{mark.rule}; this is a bug in crl, please report it")
 
     def query(self, query: str | Query) -> list[dict]:
         """Answers to a query, as dicts from its variables to values, in a stable order.
@@ -126,3 +158,8 @@ def _mixed(rows: list[tuple]) -> bool:
         for kind, value in zip(kinds, row):
             kind.add(type(value))
     return any(len(kind) > 1 for kind in kinds)
+
+
+def _rank(prov) -> int:
+    """The rank of a tuple of the layer being proved: 0 for an input fact."""
+    return 0 if prov is None else prov.rank

@@ -10,7 +10,8 @@ tuple is `new` -> `delta` -> stable in `facts`. Input relations simply never get
 
 Invariants, always:
 - `facts[t]` is the provenance of `t`: None for an input fact, else `(rule id, premise, ...)`,
-  the premises being the tuples matched by the rule's positive body atoms in body order.
+  the premises being the tuples matched by the rule's positive body atoms in body order, or,
+  when evaluation recorded it compactly, a `Derived` (rule id and rank, premises found later).
 - every index holds exactly `facts`, keyed by the values at its positions (a bare value for
   one position, a tuple for several); a bucket is a dict used as an ordered set, so a tuple
   leaves it in O(1) and its tuples are iterated in the order they were indexed.
@@ -33,6 +34,21 @@ from operator import itemgetter
 
 
 _ABSENT = object()
+
+
+class Derived:
+    """The provenance of derived tuples, recorded compactly: the rule and the rank (the iteration of
+    its layer that first derived them). One object per rule variant and iteration, shared by every
+    tuple that run derived, so recording it costs no allocation per tuple; the premises are found
+    again, of lower rank, when a proof asks for them (`Model.provenance`)."""
+
+    __slots__ = ("rule", "rank")
+
+    def __init__(self, rule: int, rank: int):
+        self.rule, self.rank = rule, rank
+
+    def __repr__(self) -> str:
+        return f"Derived(rule {self.rule}, rank {self.rank})"
 
 
 class Relation:
