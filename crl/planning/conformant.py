@@ -149,6 +149,19 @@ def world_programs(program: Program) -> list[Program]:
     return [worlds.program(i) for i in range(len(worlds))]
 
 
+
+def grid_world_programs(program: Program, reserved, planner: str) -> list[Program]:
+    """`world_programs(program)`, refused unless each world has a map and uses none of the names `reserved`."""
+    programs = world_programs(program)
+    for world_program in programs:
+        if world_program.world is None:
+            raise UsageError(f"{program.source} has no grid block", hint="a world file holds a `grid { ... }` map")
+        clash = [p for p in reserved if p in world_program.arities]
+        if clash:
+            raise WorldError(f"the world uses {clash[0]}, a name the {planner} planner reserves",
+                             world_program.arities[clash[0]][1], hint=f"rename it; reserved: {', '.join(reserved)}")
+    return programs
+
 def plan_conformant(program: Program) -> ConformantPlan:
     """The shortest move sequence that, in every possible world, is valid and ends on a goal."""
     started = time.perf_counter()
@@ -156,14 +169,7 @@ def plan_conformant(program: Program) -> ConformantPlan:
         raise WorldError(f"a conformant plan is searched over at most {MAX_BELIEF_WORLDS} worlds; "
                          f"{program.source} has {len(program.worlds)}", program.worlds.options[0].span,
                          code="too_many_worlds", hint="make fewer cells or facts uncertain (docs/worlds.md)")
-    programs = world_programs(program)
-    for world_program in programs:
-        if world_program.world is None:
-            raise UsageError(f"{program.source} has no grid block", hint="a world file holds a `grid { ... }` map")
-        clash = [p for p in FOLLOW_PREDICATES if p in world_program.arities]
-        if clash:
-            raise WorldError(f"the world uses {clash[0]}, a name the conformant planner reserves",
-                             world_program.arities[clash[0]][1], hint=f"rename it; reserved: {', '.join(FOLLOW_PREDICATES)}")
+    programs = grid_world_programs(program, FOLLOW_PREDICATES, "conformant")
     choices = [program.worlds.choices(i) for i in range(len(programs))]
     models = [evaluate(world_program, proofs=False, goals=["effect", "no_move", "blocked"])
               for world_program in programs]

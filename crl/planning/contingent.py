@@ -36,9 +36,9 @@ from collections import defaultdict, deque
 from dataclasses import dataclass, field
 
 from crl.engine import evaluate
-from crl.errors import UsageError, WorldError
+from crl.errors import WorldError
 from crl.grid import Simulator
-from crl.planning.conformant import DIRECTIONS, _items, _steps, world_programs
+from crl.planning.conformant import DIRECTIONS, _items, _steps, grid_world_programs
 from crl.planning.plan import with_rules
 from crl.program import Program, build
 from crl.program.program import _dynamics_items
@@ -165,16 +165,8 @@ def sensing_program(first: Program, extra: str = "") -> Program:
 def plan_contingent(program: Program) -> ContingentPlan:
     """A policy tree minimising the worst-case number of moves to a goal, in every possible world."""
     started = time.perf_counter()
-    programs = world_programs(program)
+    programs = grid_world_programs(program, BRANCH_PREDICATES, "contingent")
     worlds = program.worlds
-    for world_program in programs:
-        if world_program.world is None:
-            raise UsageError(f"{program.source} has no grid block", hint="a world file holds a `grid { ... }` map")
-        clash = [p for p in BRANCH_PREDICATES if p in world_program.arities]
-        if clash:
-            raise WorldError(f"the world uses {clash[0]}, a name the contingent planner reserves",
-                             world_program.arities[clash[0]][1],
-                             hint=f"rename it; reserved: {', '.join(BRANCH_PREDICATES)}")
     arity = sense_arity(programs[0])
     base = sensing_program(programs[0])
     sensed = [worlds.program(i, base=base) for i in range(len(programs))]
