@@ -263,10 +263,10 @@ def follow_program(world_program: Program, moves: list[str]) -> Program:
     return program
 
 
-def prove_following(program: Program) -> Proof:
+def prove_following(program: Program, failure: str = "the moves do not reach a goal in this world") -> Proof:
     """The proof, in a world's follow program, that its moves are all valid and end on a goal."""
     model = evaluate(program, goals=["follow_goal"])
     found = sorted(model.facts("follow_goal"))
     if not found:
-        raise WorldError("the moves do not reach a goal in this world", code="plan_mismatch")
+        raise WorldError(failure, code="plan_mismatch")
     return extract(model, "follow_goal", found[0])

@@ -38,11 +38,11 @@ from dataclasses import dataclass, field
 from crl.engine import evaluate
 from crl.errors import WorldError
 from crl.grid import Simulator
-from crl.planning.conformant import DIRECTIONS, _items, _steps, grid_world_programs
+from crl.planning.conformant import DIRECTIONS, _items, _steps, grid_world_programs, prove_following
 from crl.planning.plan import with_rules
 from crl.program import Program, build
 from crl.program.program import _dynamics_items
-from crl.proof import Proof, extract
+from crl.proof import Proof
 
 BRANCH_PREDICATES = ("sense_near", "follow_at", "follow_move", "follow_sees", "follow_wrong", "follow_ok", "follow_length",
                      "follow_goal")
@@ -348,11 +348,7 @@ def branch_base(first: Program, arity: int) -> Program:
 
 
 def prove_branch(program: Program) -> Proof:
-    model = evaluate(program, goals=["follow_goal"])
-    found = sorted(model.facts("follow_goal"))
-    if not found:
-        raise WorldError("the branch does not reach a goal in this world", code="plan_mismatch")
-    return extract(model, "follow_goal", found[0])
+    return prove_following(program, "the branch does not reach a goal in this world")
 
 
 def run_policy(result: ContingentPlan, simulator: Simulator, sees: dict) -> tuple[list[str], list, bool]:
