@@ -187,7 +187,8 @@ def check(data, program: Program | None = None):
 
     if has_agents(program) and "team_goal" not in program.derived():
         # the world of a team plan: its proof embeds the world's rules with the team dynamics
-        from crl.planning.agents import checked_program
+        # (joint, one agent's timed search, or the relaxation), recomputed from the world
+        from crl.planning.team_programs import checked_program
 
         program = checked_program(program, data)
     problem = compare_program(data, program)
@@ -687,7 +688,9 @@ def check_file(path: str | Path, program: Program | None = None) -> list:
         results = [(check_certificate if _checker.certificate.is_certificate(proof) else check)(proof, program)
                    for proof in proofs]
         if data.get("format") == _checker.BUNDLE and data.get("kind") == "team":
-            results.append(_checker.check_team(proofs, data.get("order")))
+            # with the world, the bundle must also have a proof for each of its agents
+            agents = sorted(program.world.agents) if program is not None and has_agents(program) else None
+            results.append(_checker.check_team(proofs, data.get("order"), agents))
         return results
     except _checker.ProofFormatError as err:
         raise _checker.ProofFormatError(f"{path}: {err}") from None
@@ -818,15 +821,17 @@ def plan_agents(program: Program, planner: str = "central"):
 
     if planner not in TEAM_PLANNERS:
         raise UsageError(f"unknown team planner {planner!r}", hint=f"choose one of {', '.join(TEAM_PLANNERS)}")
+    from crl.planning.team_relaxed import certify_unsolvable  # no plan: the relaxation may prove none exists
+
     if planner == "prioritised":
         from crl.planning.prioritised import plan_prioritised
 
-        return plan_prioritised(program)
+        return certify_unsolvable(program, plan_prioritised(program))
     if planner == "cbs":
         from crl.planning.cbs import plan_cbs
 
-        return plan_cbs(program)
-    return _plan_agents(program)
+        return certify_unsolvable(program, plan_cbs(program))
+    return certify_unsolvable(program, _plan_agents(program))
 
 
 def team_proof_json(result) -> dict:

@@ -140,6 +140,8 @@ def cmd_plan(args) -> int:
         proof = api.team_proof_json(result) if team else data["proof"] if data is not None else result.proof.to_json()
     if output and result.solvable:
         api.write(output, json.dumps(proof, indent=1, ensure_ascii=False) + "\n" if team else api.proof_file_text(proof))
+    elif output and team and result.certificate is not None:  # unsolvable: the proof that it is (docs/agents.md)
+        api.write(output, api.proof_file_text(result.certificate.to_json()))
     if coq and result.solvable:
         api.write(coq, api.export_coq(proof))
     if svg:

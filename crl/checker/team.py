@@ -5,7 +5,8 @@ then the agent's timeline is read off its own checked nodes: the chain of `at_t(
 goal `timed_goal(...)` back to time 0. The team is accepted when
 
   * every proof is valid, all embed one program (one digest), names a distinct agent (`me(A)`), and the world
-    facts they share agree (an axiom of one is in the other's extension of its predicate),
+    facts they share agree (an axiom of one is in the other's extension of its predicate, and two extensions of
+    one world predicate are equal), and, when the caller gives the world's agents, there is one proof per agent,
   * each timeline moves at most one cell, up, down, left or right, per time step,
   * no two agents, a finished agent staying on its last cell, are on one cell at one time, or swap in one step,
     and no key bit is picked up by two agents,
@@ -108,10 +109,11 @@ def _bits(mask: int) -> list:
     return out
 
 
-def check_team(proofs: list, order=None) -> Result:
+def check_team(proofs: list, order=None, agents=None) -> Result:
     """The team verdict on a team bundle's proofs (dicts, as `schema.bundle_proofs` returns them). With `order`
     (prioritised planning: a list of the agents), each agent was planned around those before it; without, around
-    all the others (conflict-based search)."""
+    all the others (conflict-based search). With `agents` (a list of integers: the agents of the world the bundle
+    claims to plan, as the caller read them), the proofs must be of exactly those agents."""
     read_proofs, results = [], []
     for i, data in enumerate(proofs):
         try:
@@ -133,6 +135,7 @@ def check_team(proofs: list, order=None) -> Result:
         team = [_Timeline(i, proof) for i, proof in enumerate(read_proofs, 1)]
         _world(read_proofs)
         _meet(team)
+        _cover(team, agents)
         _tells(team)
         rank = _order(order, team)
         for timeline in team:
@@ -156,13 +159,31 @@ def _order(order, team: list) -> dict | None:
 
 
 def _world(proofs: list) -> None:
-    """The world facts the proofs state agree: an axiom of one is in another's extension of its predicate."""
+    """The world facts the proofs state agree: an axiom of one is in another's extension of its predicate, and two
+    extensions of one predicate that is not a reservation are equal."""
     for i, proof in enumerate(proofs, 1):
         for j, other in enumerate(proofs, 1):
+            for pred, rows in proof.extensions.items():
+                theirs = other.extensions.get(pred)
+                if pred not in RESERVED and theirs is not None and theirs != rows:
+                    raise Reject(f"proofs {i} and {j} give different extensions of the world's {pred}")
             for fact in proof.axioms:
                 rows = other.extensions.get(fact.pred)
                 if fact.pred not in RESERVED and rows is not None and fact.args not in rows:
                     raise Reject(f"proof {i} has the world fact {render_fact(fact)}, which proof {j} does not")
+
+
+def _cover(team: list, agents) -> None:
+    """With the world's agents given, the proofs are of exactly those agents."""
+    if agents is None:
+        return
+    if not isinstance(agents, list) or not all(type(a) is int for a in agents):
+        raise ProofFormatError(f"the agents of the world are a list of integers, got {agents!r}")
+    have = sorted(t.agent for t in team)
+    if have != sorted(agents):
+        missing = sorted(set(agents) - set(have))
+        raise Reject(f"the world has agents {', '.join(map(str, sorted(agents)))}, the bundle proofs of agents "
+                     f"{', '.join(map(str, have))}" + (f": agent {missing[0]} has no proof" if missing else ""))
 
 
 def _meet(team: list) -> None:

@@ -69,6 +69,7 @@ class TeamPlan:
     sum_of_costs: int = 0
     costs: dict[int, int] = field(default_factory=dict)
     proof: Proof | None = None                             # the joint plan's proof (centralised)
+    certificate: Proof | None = None                       # unsolvable: the proof of team_unsolvable
     program: Program | None = None                         # the program it is a proof in: world + team rules
     proofs: dict[int, Proof] = field(default_factory=dict)  # each agent's proof (prioritised)
     order: list[int] = field(default_factory=list)          # the order agents were planned in (prioritised)
@@ -549,6 +550,8 @@ def to_json(result: TeamPlan) -> dict:
     data: dict = {"solvable": result.solvable, "agents": len(result.world.agents)}
     if not result.solvable:
         data["explanation"] = result.explanation
+        if result.certificate is not None:
+            data["proof"] = result.certificate.to_json()
         return data
     data |= {"makespan": result.makespan, "sum_of_costs": result.sum_of_costs,
              "costs": {str(a): c for a, c in result.costs.items()},

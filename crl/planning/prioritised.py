@@ -227,7 +227,10 @@ def plan_prioritised(program: Program, order: list[int] | None = None, tries: in
         return central
     result.states, result.seconds = states, time.perf_counter() - started
     result.order = tried[-1]
-    return result
+    # No plan found: the relaxation (crl/planning/team_relaxed.py) may prove that none exists.
+    from crl.planning.team_relaxed import certify_unsolvable
+
+    return certify_unsolvable(program, result)
 
 
 def _plan_in_order(program: Program, world: World, timed: Program, order: list[int]) -> tuple[TeamPlan, int | None]:
