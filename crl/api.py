@@ -778,6 +778,11 @@ def check_certificate(data, program: Program | None = None):
         return result
     from crl.proof.certify import compare_certificate
 
+    if has_agents(program):  # the relaxation's certificate that a team is unsolvable (docs/agents.md)
+        from crl.checker.schema import parse_json
+        from crl.planning.team_programs import certified_program
+
+        program = certified_program(program, data if isinstance(data, dict) else parse_json(data))
     problem = compare_certificate(data, program)
     if problem is None:
         return result

@@ -119,9 +119,9 @@ def cmd_plan(args) -> int:
         return _plan_sensing(args, program, output, svg, certify or coq)
     if program.worlds is not None:
         return _plan_worlds(args, program, output, svg or certify or coq)
-    if api.has_agents(program) and (args.via is not None or svg or certify):
-        raise UsageError("--via, --svg and --certify are for a world with one agent",
-                         hint="a world with agents takes --format, --map and -o")
+    if api.has_agents(program) and (args.via is not None or svg):
+        raise UsageError("--via and --svg are for a world with one agent",
+                         hint="a world with agents takes --format, --map, -o and --certify")
     if args.planner != "central" and (not api.has_agents(program) or coq):
         raise UsageError("--planner is for a world with agents, and --coq only with the centralised planner",
                          hint="the prioritised planner and conflict-based search give one proof per agent")
@@ -140,14 +140,18 @@ def cmd_plan(args) -> int:
         proof = api.team_proof_json(result) if team else data["proof"] if data is not None else result.proof.to_json()
     if output and result.solvable:
         api.write(output, json.dumps(proof, indent=1, ensure_ascii=False) + "\n" if team else api.proof_file_text(proof))
-    elif output and team and result.certificate is not None:  # unsolvable: the proof that it is (docs/agents.md)
-        api.write(output, api.proof_file_text(result.certificate.to_json()))
     if coq and result.solvable:
         api.write(coq, api.export_coq(proof))
     if svg:
         api.write(svg, api.plan_svg(result))
     if certify and args.via is not None and not result.solvable:
         print("no certificate written: a plan through subgoals that fails has none", file=sys.stderr)
+    elif certify and team:  # a team's certificate is the relaxation's that it is unsolvable (docs/agents.md)
+        if result.certificate is not None:
+            api.write(certify, json.dumps(result.certificate) + "\n")
+        else:
+            print("no certificate written: a team has one only when it is unsolvable and the relaxation proves it"
+                  + (" (its plan's proofs are written with -o)" if result.solvable else ""), file=sys.stderr)
     elif certify:
         certificate = (api.certify_plan_via(program, args.via, shown) if args.via is not None
                        else api.certify_plan(program, result))

@@ -35,7 +35,7 @@ def test_plan_without_a_joint_plan_exits_1_with_the_reason(capsys):
 
 def test_single_agent_options_are_refused(capsys, tmp_path):
     assert cli.main(["plan", str(WORLDS / "corridor.crl"), "--svg", str(tmp_path / "p.svg")]) == 2
-    assert "--via, --svg and --certify are for a world with one agent" in capsys.readouterr().err
+    assert "--via and --svg are for a world with one agent" in capsys.readouterr().err
 
 
 def test_compare_sets_the_planner_against_q_learners(capsys):

@@ -69,7 +69,7 @@ class TeamPlan:
     sum_of_costs: int = 0
     costs: dict[int, int] = field(default_factory=dict)
     proof: Proof | None = None                             # the joint plan's proof (centralised)
-    certificate: Proof | None = None                       # unsolvable: the proof of team_unsolvable
+    certificate: dict | None = None                        # unsolvable: the certificate (crl/planning/team_relaxed.py)
     program: Program | None = None                         # the program it is a proof in: world + team rules
     proofs: dict[int, Proof] = field(default_factory=dict)  # each agent's proof (prioritised)
     order: list[int] = field(default_factory=list)          # the order agents were planned in (prioritised)
@@ -551,7 +551,7 @@ def to_json(result: TeamPlan) -> dict:
     if not result.solvable:
         data["explanation"] = result.explanation
         if result.certificate is not None:
-            data["proof"] = result.certificate.to_json()
+            data["certificate"] = result.certificate
         return data
     data |= {"makespan": result.makespan, "sum_of_costs": result.sum_of_costs,
              "costs": {str(a): c for a, c in result.costs.items()},

@@ -1,17 +1,19 @@
-"""Unsolvable teams of any size, with a proof: a relaxation of the joint dynamics that every joint plan
-satisfies, and, when it fails, a proof that it does.
+"""Unsolvable teams of any size, with a certificate: a relaxation of the joint dynamics that every joint
+plan satisfies, and, when it fails, a certificate that it does.
 
 Owns: `relaxed_program(program)` (the world's program with crl/grid/agents.crl, crl/grid/relaxed.crl
-and three rules generated from the team size: `team_possible` when every agent could reach its goal,
-`team_unsolvable` when not), `relax(program) -> Relaxed` (which agents could not finish, and the
-proof of `team_unsolvable` when one could not) and `certify_unsolvable(program, result)`, which the
-team planners call when they give up.
+and what is generated from integers for the team: the fact `relax_mask(All)` and the rule
+`team_possible :- could_finish(1), ..., could_finish(n).`), `relax(program) -> Relaxed` (which
+agents could not finish, and the certificate when one could not) and `certify_unsolvable(program,
+result)`, which the team planners' callers use when they give up.
 
 The relaxation is monotone Datalog over the map: per agent the cells it could ever be on, ignoring
 the other agents (docs/agents.md, "Unsolvable teams", argues that every joint plan's states are
-among them). Its proof of `team_unsolvable` rests on `not team_possible`, a negation over derived
-facts that the checker recomputes with its own evaluator: a non-constructive proof
-(docs/proof-format.md), checked by `crl check` as any other.
+among them). When `team_possible` does not follow, the certificate is the "not derivable" one of
+docs/proof-format.md ("Certificates"): the relaxation's model, which the checker shows closed
+under every rule and free of `team_possible`. (A proof of `team_unsolvable :- not team_possible.`
+would say the same, but the checker recomputes a negated cone by fixpoint iteration: on twenty
+agents on a 32 x 32 map it gave up at its join limit; the closed model is checked in one pass.)
 
 Does not own: the planners (crl/planning/agents.py, prioritised.py, cbs.py), which say when they give
 up, nor the per-agent relations (crl/grid/agents.crl).
@@ -27,11 +29,11 @@ from crl.engine import evaluate
 from crl.errors import Source, UsageError
 from crl.planning.agents import agents_items, team_world
 from crl.program import Program, build
-from crl.proof import Proof, extract
+from crl.proof.certify import not_derivable
 from crl.syntax.parse import parse_text
 
 RELAXED_NAME = "crl/grid/relaxed.crl"
-GOAL = "team_unsolvable"
+GOAL = "team_possible"
 
 
 @functools.cache
@@ -48,12 +50,11 @@ def team_rules(n: int, mask: int) -> str:
     >>> print(team_rules(2, 3), end="")
     relax_mask(3).
     team_possible :- could_finish(1), could_finish(2).
-    team_unsolvable :- not team_possible.
     """
     if type(n) is not int or n < 1 or type(mask) is not int or mask < 0:
         raise UsageError(f"a relaxed team has at least one agent and a mask >= 0, got {n!r} and {mask!r}")
     finish = ", ".join(f"could_finish({a})" for a in range(1, n + 1))
-    return f"relax_mask({mask}).\nteam_possible :- {finish}.\n{GOAL} :- not team_possible.\n"
+    return f"relax_mask({mask}).\n{GOAL} :- {finish}.\n"
 
 
 @functools.cache
@@ -86,12 +87,12 @@ def relaxed_program(program: Program) -> Program:
 @dataclass
 class Relaxed:
     """What the relaxation says of a team: `possible` (every agent could reach its goal; a joint plan may
-    still not exist), the agents that could not (`stuck`), and when there are any, `proof`, the proof of
-    `team_unsolvable`, and `reason`, one sentence."""
+    still not exist), the agents that could not (`stuck`), and when there are any, `certificate`, the
+    certificate (a dict) that `team_possible` is not derivable, and `reason`, one sentence."""
 
     possible: bool
     stuck: list[int]
-    proof: Proof | None
+    certificate: dict | None
     reason: str
     program: Program
 
@@ -103,18 +104,17 @@ def relax(program: Program) -> Relaxed:
     >>> relaxed = relax(crl.load("worlds/agents/unsolvable.crl"))
     >>> relaxed.possible, relaxed.stuck
     (False, [2])
-    >>> crl.check(relaxed.proof.to_json()).valid
+    >>> crl.check(relaxed.certificate).valid
     True
     """
     relaxed = relaxed_program(program)
-    model = evaluate(relaxed)
+    model = evaluate(relaxed, proofs=False)
     agents = sorted(program.world.agents)
     finish = {row[0] for row in model.facts("could_finish")}
     stuck = [a for a in agents if a not in finish]
     if not stuck:
         return Relaxed(True, [], None, "every agent could reach a goal if the others stood aside", relaxed)
-    proof = extract(model, GOAL, ())
-    return Relaxed(False, stuck, proof, _reason(model, stuck), relaxed)
+    return Relaxed(False, stuck, not_derivable(relaxed, GOAL), _reason(model, stuck), relaxed)
 
 
 def _reason(model, stuck: list[int]) -> str:
@@ -140,8 +140,9 @@ def _reason(model, stuck: list[int]) -> str:
 
 def certify_unsolvable(program: Program, result):
     """`result`, a team planner's `TeamPlan` that found no plan, with the relaxation's verdict: when it
-    proves the world unsolvable, `result.certificate` is the proof of `team_unsolvable` and the
-    explanation says so. A result that is solvable, or certified already, is returned as it is."""
+    proves the world unsolvable, `result.certificate` is the certificate that `team_possible` is not
+    derivable and the explanation says so. A result that is solvable, or certified already, is returned
+    as it is."""
     if result.solvable or result.certificate is not None:
         return result
     try:
@@ -149,8 +150,8 @@ def certify_unsolvable(program: Program, result):
     except UsageError:
         return result
     if not relaxed.possible:
-        result.certificate = relaxed.proof
-        result.explanation = f"unsolvable: {relaxed.reason}; proved by the relaxation of docs/agents.md " \
-                             f"(the proof of {GOAL} checks with crl check)" + \
+        result.certificate = relaxed.certificate
+        result.explanation = f"unsolvable: {relaxed.reason}; certified by the relaxation of docs/agents.md " \
+                             f"(its certificate that {GOAL} does not follow checks with crl check)" + \
                              (f"; {result.explanation}" if result.explanation else "")
     return result
