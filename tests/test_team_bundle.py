@@ -342,3 +342,103 @@ def test_a_start_or_a_goal_given_as_an_axiom_is_rejected(corridor):
     proof["axioms"] = [me, proof["goal"]]
     assert crl.check(proof).valid
     assert "is not a derived timed_goal" in _team(goal).message
+
+
+# `crl check BUNDLE --program WORLD`: each agent's proof against the world's timed program, recomputed.
+
+LAVA = ("grid {\n#######\n#1...G#\n#.....#\n#2...G#\n#######\n}\nlava(3, 1).\nlava(3, 2).\n"
+        "blocked(X, Y) :- lava(X, Y).\ngoal_of(1, 5, 1).\ngoal_of(2, 5, 3).\n")
+
+
+def _check_cli(capsys, tmp_path, bundle: dict, world_text: str | None, world: str = "world") -> tuple[int, str]:
+    from crl import cli
+
+    path = tmp_path / "team.json"
+    path.write_text(json.dumps(bundle))
+    args = ["check", str(path)]
+    if world_text is not None:
+        (tmp_path / f"{world}.crl").write_text(world_text)
+        args += ["--program", str(tmp_path / f"{world}.crl")]
+    code = cli.main(args)
+    return code, capsys.readouterr().out
+
+
+@pytest.mark.parametrize("planner,source", [("cbs", "corridor"), ("prioritised", "glass"), ("prioritised", "three"),
+                                            ("cbs", "lava"), ("prioritised", "gen3")])
+def test_an_honest_bundle_checks_against_its_world(planner, source, tmp_path, capsys):
+    text = LAVA if source == "lava" else world(int(source[3:])).text if source.startswith("gen") else \
+        (WORLDS / f"{source}.crl").read_text()
+    program = crl.parse(text, f"{source}.crl")
+    plan = plan_cbs(program) if planner == "cbs" else plan_prioritised(program, fallback=0)
+    assert plan.solvable and plan.proof is None
+    code, out = _check_cli(capsys, tmp_path, team_proof_json(plan), text)
+    assert code == 0, out
+    assert out.count(": valid: timed_goal(") == len(plan.proofs) and f"valid: team of {len(plan.proofs)} agents" in out
+
+
+def _through_lava(monkeypatch) -> dict:
+    """A bundle planned with per-agent rules whose moves ignore `blocked`: agent 1 walks over the lava."""
+    from crl.errors import Source
+    from crl.planning import prioritised
+    from crl.syntax.parse import parse_text
+
+    honest = (Path(crl.__file__).parent / "grid" / "agents.crl").read_text()
+    text = honest.replace(", not blocked(X, Y2)", "").replace(", not blocked(X2, Y)", "")
+    assert text.count("not blocked") == 1  # the wait keeps it
+    items = parse_text(text, Source("crl/grid/agents.crl", text)).items
+    monkeypatch.setattr(prioritised, "agents_items", lambda: items)
+    plan = plan_prioritised(crl.parse(LAVA, "lava.crl"), fallback=0, cbs=False)
+    monkeypatch.undo()
+    assert plan.solvable and (3, 1) in _read(plan.proofs[1])[0]  # over the lava
+    return team_proof_json(plan)
+
+
+def test_a_bundle_planned_with_rules_that_walk_over_blocked_cells_is_rejected_against_the_world(
+        monkeypatch, tmp_path, capsys):
+    forged = _through_lava(monkeypatch)
+    code, out = _check_cli(capsys, tmp_path, forged, None)
+    assert code == 0, out  # alone, the proofs check and fit together: they share their (forged) rules
+    code, out = _check_cli(capsys, tmp_path, forged, LAVA)
+    assert code == 1
+    assert "proof 1 of 3: invalid: the proof's rule 'step_to(X, Y, X, Y2, up) :- cell(X, Y), Y2 = Y - 1, cell(X, " \
+           "Y2), not no_move(X, Y, up).' is not in the given program" in out
+
+
+def test_a_bundle_checked_against_another_world_or_missing_an_agent_is_rejected(corridor, tmp_path, capsys):
+    program, plan = corridor
+    bundle = team_proof_json(plan)
+    text = (WORLDS / "corridor.crl").read_text()
+    code, out = _check_cli(capsys, tmp_path, bundle, text + "blocked(3, 2).\n")
+    assert code == 1 and "invalid: the proof's extension of blocked is not the given program's facts of blocked" in out
+    code, out = _check_cli(capsys, tmp_path, bundle, text.replace("goal_of(2, 1, 1)", "goal_of(2, 2, 1)"))
+    assert code == 1 and "is not in the given program" not in out and "invalid:" in out
+    alone = bundle | {"proofs": [_alone(program, 1)]}
+    code, out = _check_cli(capsys, tmp_path, alone, None)
+    assert code == 0, out  # without the world, a bundle of one agent of two is not known to be short
+    code, out = _check_cli(capsys, tmp_path, alone, text)
+    assert code == 1 and "invalid: team: the world has agents 1, 2, the bundle proofs of agents 1: agent 2 has no " \
+                         "proof" in out
+
+
+def test_proofs_that_disagree_on_a_world_extension_are_rejected_without_the_world(corridor):
+    _, plan = corridor
+    bundle = team_proof_json(plan)
+    proof = bundle["proofs"][1]
+    shared = sorted(set(bundle["proofs"][0]["extensions"]) & set(proof["extensions"]) - {"busy", "crossing"})
+    assert "no_move" in shared
+    proof["extensions"]["no_move"].append([0, 0, "up"])  # a wall cell: no step of the proof is affected
+    assert crl.check(proof).valid
+    result = _team(bundle)
+    assert not result.valid and "proofs 1 and 2 give different extensions of the world's no_move" in result.message
+
+
+def test_a_malformed_bundle_against_a_world_exits_2(corridor, tmp_path, capsys):
+    from crl import cli
+
+    _, plan = corridor
+    bundle = team_proof_json(plan)
+    del bundle["proofs"][0]["nodes"]
+    path = tmp_path / "team.json"
+    path.write_text(json.dumps(bundle))
+    assert cli.main(["check", str(path), "--program", str(WORLDS / "corridor.crl")]) == 2
+    assert 'missing field "nodes"' in capsys.readouterr().err
