@@ -101,9 +101,10 @@ def relax(program: Program) -> Relaxed:
     """The relaxation of a team world: whether every agent could reach its goal, and if not, the proof.
 
     >>> import crl
-    >>> relaxed = relax(crl.load("worlds/agents/unsolvable.crl"))
-    >>> relaxed.possible, relaxed.stuck
-    (False, [2])
+    >>> walled = "grid {\\n#######\\n#1.#2G#\\n#######\\n}\\ngoal_of(1, 4, 1).\\n"
+    >>> relaxed = relax(crl.parse(walled))
+    >>> relaxed.possible, relaxed.stuck, relaxed.reason
+    (False, [1], 'agent 1 cannot reach any of its goals even if every other agent stood aside')
     >>> crl.check(relaxed.certificate).valid
     True
     """
