@@ -98,7 +98,7 @@ class Relaxed:
 
 
 def relax(program: Program) -> Relaxed:
-    """The relaxation of a team world: whether every agent could reach its goal, and if not, the proof.
+    """The relaxation of a team world: whether every agent could reach its goal, and if not, the certificate.
 
     >>> import crl
     >>> walled = "grid {\\n#######\\n#1.#2G#\\n#######\\n}\\ngoal_of(1, 4, 1).\\n"
