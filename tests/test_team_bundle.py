@@ -2,7 +2,9 @@
 agent's proof and then whether they fit together. Honest bundles from the planners check; bundles whose proofs
 check one by one but do not fit (a proof planned alone, a reservation moved in time, a vertex or swap conflict)
 are rejected. The checker's reading of each timeline is compared with the planner's own, and its collision
-verdict with a plain reference written here."""
+verdict with a plain reference written here. Against its world (`crl check --program`), an honest bundle checks,
+and one planned with other rules (moves over blocked cells), checked against another world or short of an agent
+is rejected."""
 
 from __future__ import annotations
 
