@@ -29,13 +29,22 @@ from grid import world  # noqa: E402
 from run import CRL, child_env, measure  # noqa: E402
 
 
+# How an older checkout is started: as the console script of its time did, through `main`
+# (the package in DIR may have no `crl.cli.entry`).
+BEFORE = [sys.executable, "-c", "import sys; from crl.cli import main; sys.exit(main())"]
+
+
 def commands(path: Path, folder: Path, before: str | None) -> dict[str, list[str]]:
-    todo = {"crl plan": [*CRL, "plan", str(path)],
-            "crl plan --format json -o": [*CRL, "plan", str(path), "--format", "json", "-o", str(folder / "plan.json")]}
+    def crl(launcher: list[str], output: str) -> dict[str, list[str]]:
+        return {"crl plan": [*launcher, "plan", str(path)],
+                "crl plan --format json -o": [*launcher, "plan", str(path), "--format", "json", "-o",
+                                              str(folder / output)]}
+
+    todo = crl(CRL, "plan.json")
     if before:
         # The same commands with another checkout's crl package first on the path (env execs in place).
-        todo |= {f"{name} (before)": ["env", f"PYTHONPATH={before}", *cmd[:-1], str(folder / "before.json")]
-                 if cmd[-2] == "-o" else ["env", f"PYTHONPATH={before}", *cmd] for name, cmd in todo.items()}
+        todo |= {f"{name} (before)": ["env", f"PYTHONPATH={before}", *cmd]
+                 for name, cmd in crl(BEFORE, "before.json").items()}
     return todo | {"plain Python BFS": [sys.executable, str(HERE / "grid_baselines.py"), "plan-bfs", str(path)]}
 
 
@@ -55,7 +64,7 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--before", metavar="DIR", help="also time the crl package in DIR (e.g. an older commit's "
-                        "`git archive COMMIT crl | tar -x -C DIR`), in the same rounds")
+                        "`git archive COMMIT crl grammars | tar -x -C DIR`), in the same rounds")
     args = parser.parse_args(argv)
     folder = Path(tempfile.mkdtemp(prefix="crl-planspeed-"))
     env = child_env(folder)

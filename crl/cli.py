@@ -462,5 +462,26 @@ def main(argv: list[str] | None = None) -> int:
         return 3
 
 
+def entry() -> None:
+    """The `crl` console script: `main`, then the process ends without freeing what it built.
+
+    Freeing a big model's millions of tuples one by one at exit costs more than some whole
+    commands (0.2 s after a plan over 40,000 states), and nothing is left to do by then: every
+    file is written and closed inside `main` (crl/output.py), so only the standard streams are
+    flushed here before `os._exit`. A failed flush exits 120, as Python's own exit does; a
+    reader that went away is not an error, as in `main`. `main` itself returns normally, for
+    tests and programs that call it.
+    """
+    code = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except BrokenPipeError:
+            pass
+        except (OSError, ValueError):
+            code = code or 120
+    os._exit(code if isinstance(code, int) else 3)
+
+
 if __name__ == "__main__":
     sys.exit(main())

@@ -294,3 +294,35 @@ def test_a_long_plan_shows_the_time_taken_on_a_terminal_only():
     with api.elapsed(quick, "planning", after=5):
         pass
     assert quick.getvalue() == ""
+
+
+def test_the_console_script_writes_and_flushes_everything_before_it_ends_the_process(tmp_path):
+    # `crl.cli:entry` ends with os._exit, skipping the interpreter's teardown: the same bytes on
+    # stdout and in the files as `main` gives, and the same exit codes.
+    entry = [sys.executable, "-c", "from crl.cli import entry; entry()"]
+    for args, code in ((["plan", WORLDS / "maze.crl", "--format", "json", "-o", tmp_path / "{}.json"], 0),
+                       (["plan", WORLDS / "unsolvable.crl"], 1),
+                       (["prove", "path(d, a)", GRAPH, "-o", tmp_path / "{}.json"], 1),
+                       (["prove", "path(a, d)", GRAPH, "-o", tmp_path / "{}.json"], 0),
+                       (["plan", WORLDS / "maze.crl", "--no-such-option"], 2)):
+        runs = {}
+        for name, launcher in (("entry", entry), ("main", [sys.executable, "-m", "crl.cli"])):
+            cmd = [*launcher, *(str(a).format(name) for a in args)]
+            runs[name] = subprocess.run(cmd, capture_output=True, text=True)
+            assert runs[name].returncode == code, (cmd, runs[name].stderr)
+        assert runs["entry"].stdout.replace("entry.json", "main.json") == runs["main"].stdout
+        assert runs["entry"].stderr.replace("-c", "__main__.py") == runs["main"].stderr
+        if code == 0 and "-o" in args:
+            written = (tmp_path / "entry.json").read_text(encoding="utf-8")
+            assert written == (tmp_path / "main.json").read_text(encoding="utf-8") and written.endswith("\n")
+            assert cli.main(["check", str(tmp_path / "entry.json")]) == 0
+        for name in runs:
+            (tmp_path / f"{name}.json").unlink(missing_ok=True)
+
+
+def test_the_console_script_is_the_entry_that_flushes_and_main_returns():
+    import tomllib
+
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["scripts"]
+    assert scripts["crl"] == "crl.cli:entry"
+    assert cli.main(["plan", str(WORLDS / "maze.crl")]) == 0  # returns, does not end the process
