@@ -349,3 +349,28 @@ def test_query_answers_on_a_known_model():
     assert model.query("path(f, a)") == []
     assert model.query("ready") == [{}]
     assert len(model.query("path(X, Y)")) == 15
+
+
+@given(st.sets(st.tuples(st.integers(0, 7), st.integers(0, 7)), max_size=20), st.booleans())
+def test_a_relation_of_the_layer_finished_in_its_first_pass_meets_the_growing_one_once(edges, step_first):
+    # The planner's shape: `step` is derived in the first pass of the layer and never grows,
+    # `at` grows from one fact. The variant on `step`'s delta meets `at` when all of `at` is new
+    # (iteration 2), so evaluation skips whichever variant comes second (crl/engine/evaluate.py,
+    # `_delta_runs`): no fact and no shortest proof may be lost.
+    from crl.proof import extract
+
+    body = "step(X, Y), at(X)" if step_first else "at(X), step(X, Y)"
+    text = ("start(0).\n" + "".join(f"edge({x}, {y}).\n" for x, y in sorted(edges)) +
+            f"step(X, Y) :- edge(X, Y).\nat(X) :- start(X).\nat(Y) :- {body}.\n")
+    distance = {0: 0}
+    frontier = [0]
+    while frontier:  # a plain BFS over the edges
+        reached = {y for x, y in edges if x in frontier and y not in distance}
+        distance |= {y: distance[frontier[0]] + 1 for y in reached}
+        frontier = sorted(reached)
+    model = crl.evaluate(crl.parse(text, "case.crl"))
+    assert model.facts("at") == {(x,) for x in distance}
+    for (x,) in model.facts("at"):
+        proof = extract(model, "at", (x,))
+        assert proof.height == distance[x] + 1 and crl.check(proof.to_json()).valid
+    assert run(text)["at"] == {(x,) for x in distance}

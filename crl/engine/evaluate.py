@@ -131,6 +131,7 @@ def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], 
         for rel in recorded:
             history.setdefault(rel.name, []).append(rel.delta)
         stops_here = stop_when in layer.predicates
+        runs = _delta_runs(per_delta, layer.predicates, relations)
         while changed:
             if stops_here and relations[stop_when].facts:
                 complete = False
@@ -138,11 +139,12 @@ def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], 
             iteration += 1
             if clock is not None:
                 clock[0] = iteration
-            for rel, compiled in per_delta:
-                if rel.delta:
-                    compiled.run()
+            for rel, earlier, run in runs:
+                if rel.delta and (not earlier or _all_have_old(earlier)):
+                    run()
             changed = _advance(mine)
-            _check_sizes(growing, relations)
+            if growing:
+                _check_sizes(growing, relations)
             for rel in recorded:
                 history.setdefault(rel.name, []).append(rel.delta)
         layer_stats.iterations = iteration
@@ -156,6 +158,35 @@ def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], 
     model.scope = frozenset(scope) if scope is not None else None
     model.history = history
     return model
+
+
+def _delta_runs(per_delta, layer_predicates, relations: dict[str, Relation]) -> list[tuple]:
+    """Each variant run on a delta as (its delta's relation, the relations of its body atoms of the
+    layer before the delta's atom, its function).
+
+    A variant whose delta is atom i only needs the matches where every earlier atom of the layer
+    reads an old tuple, one of an iteration before the last: a match with a delta tuple at an
+    earlier atom j is also a match of variant j, which reads the same facts, runs before it in
+    the same iteration (variants run rule by rule, atom by atom) and so writes it first. So when
+    such an earlier relation has no old tuple yet (all its facts are its delta), every match of
+    the variant was found already, and it is skipped: the planner's `effect` delta meeting the
+    one start state, which the `at` delta has just joined with every `effect`.
+    """
+    runs = []
+    for rel, compiled in per_delta:
+        atoms = compiled.clause.body[:compiled.delta_index]
+        earlier = tuple(relations[lit.pred] for lit in atoms
+                        if isinstance(lit, n.Atom) and lit.pred in layer_predicates)
+        runs.append((rel, earlier, compiled.run))
+    return runs
+
+
+def _all_have_old(relations) -> bool:
+    """Whether each relation has a tuple older than the last iteration's (`delta` is part of `facts`)."""
+    for rel in relations:
+        if len(rel.facts) == len(rel.delta):
+            return False
+    return True
 
 
 def _growing(rules, evaluated: set[str]) -> dict[str, list[Clause]]:
