@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import bfs_reference as bfs
 import crl
@@ -186,6 +187,18 @@ def test_facts_can_be_limited_to_the_predicates_a_program_needs():
     w = world_of("S.aA.G")
     assert {pred for pred, _, _ in facts(w, ["floor", "key"])} == {"floor", "key"}
     assert relations(w, ["door"]) == {"door": [("a", 3, 0)]}
+
+
+@given(gridgen.maps(lava=True), st.sets(st.sampled_from([*VOCABULARY, "lava"])) | st.none())
+def test_relations_are_the_facts_without_their_spans(text, preds):
+    # relations() builds the per-cell rows on a path of its own (no triple per fact): the same
+    # predicates, in the same order, with the same rows in the same order as facts() gives.
+    w = world_of(text, {"~": "lava"})
+    expected: dict[str, list] = {}
+    for pred, args, _span in facts(w, preds):
+        expected.setdefault(pred, []).append(args)
+    got = relations(w, preds)
+    assert list(got) == list(expected) and got == expected
 
 
 def test_a_world_built_by_hand_draws_itself():

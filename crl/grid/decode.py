@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import re
 from collections.abc import Iterable
+from itertools import compress, repeat
 
 from crl import collector
 from crl.errors import Span, WorldError
@@ -125,7 +126,7 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None,
             if bad := meaningful.search(row):
                 _raise_meaningless(bad.group(), cell_span(i, bad.start()))
             if "#" in row:
-                walls.extend((x, y) for x, c in enumerate(row) if c == "#")
+                walls.extend(zip(_positions(row, _WALL), repeat(y)))
             walls.extend((x, y) for x in range(len(row), width))
             for found in special.finditer(row):
                 c, x = found.group(), found.start()
@@ -292,10 +293,41 @@ def relations(world: World, preds: Iterable[str] | None = None) -> dict[str, lis
     >>> relations(decode("S.G", Span(Source("w.crl", ""), 1, 1, 1, 2)), ["start", "goal"])
     {'start': [(0, 0)], 'goal': [(2, 0)]}
     """
+    wanted = (set(VOCABULARY) | set(world.legend.values())) if preds is None else set(preds)
     out: dict[str, list[tuple]] = {}
-    for pred, args, _span in facts(world, preds):
+    if "size" in wanted:
+        out["size"] = [(world.width, world.height)]
+    # The per-cell predicates, by far the most facts, as `facts` orders them but without a
+    # (predicate, args, span) triple each: columns found at C speed, zipped with their row.
+    per_cell = {pred: [] for pred in ("cell", "wall", "floor") if pred in wanted}
+    cell, wall, floor = per_cell.get("cell"), per_cell.get("wall"), per_cell.get("floor")
+    door_xs: dict[int, set[int]] = {}
+    for x, y in world.doors:
+        door_xs.setdefault(y, set()).add(x)
+    with collector.paused():
+        for y, row in enumerate(world.drawing if per_cell else ()):
+            if wall is not None:
+                wall.extend(zip(_positions(row, _WALL), repeat(y)))
+            if cell is None and floor is None:
+                continue
+            xs = list(_positions(row, _OPEN))
+            if cell is not None:
+                cell.extend(zip(xs, repeat(y)))
+            if floor is not None:
+                doors = door_xs.get(y)
+                floor.extend(zip(xs if doors is None else [x for x in xs if x not in doors], repeat(y)))
+    out |= {pred: rows for pred, rows in per_cell.items() if rows}
+    for pred, args, _span in facts(world, wanted - {"size", "cell", "wall", "floor"}):
         out.setdefault(pred, []).append(args)
     return out
+
+
+_WALL, _OPEN = "#".__eq__, "#".__ne__
+
+
+def _positions(row: str, test) -> Iterable[int]:
+    """The columns of `row` whose character passes `test`, found without a Python loop."""
+    return compress(range(len(row)), map(test, row))
 
 
 def _row_major(cell: Cell) -> tuple[int, int]:
