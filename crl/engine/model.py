@@ -79,9 +79,14 @@ class Model:
                                          [(k, self._relations[preds[k - 1]].facts) for k in own])
         run, own = entry
         out: list = []
-        run([args], out)
+        run((args,), out)
+        rank = mark.rank
         for _, prov in out:
-            if all(_rank(facts[prov[k]]) < mark.rank for k, facts in own):
+            for k, facts in own:  # an input fact (None) has rank 0
+                premise = facts[prov[k]]
+                if premise is not None and premise.rank >= rank:
+                    break
+            else:
                 self._found[(pred, args)] = prov
                 return prov
         raise InternalError(f"no derivation of {n.format_fact(pred, args)} of rank below {mark.rank} by rule "
@@ -159,7 +164,3 @@ def _mixed(rows: list[tuple]) -> bool:
             kind.add(type(value))
     return any(len(kind) > 1 for kind in kinds)
 
-
-def _rank(prov) -> int:
-    """The rank of a tuple of the layer being proved: 0 for an input fact."""
-    return 0 if prov is None else prov.rank

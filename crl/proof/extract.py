@@ -128,6 +128,7 @@ def extract_into(model, pred: str, args: tuple, index: dict[tuple, int], nodes: 
     if lemmas is None:
         lemmas = {}
     provenance = model.provenance
+    shapes: dict[int, tuple[Clause, _Shape]] = {}  # rule id -> its clause and shape, for this call
     # Each entry is a fact and its step once built: a fact is visited once to build its step
     # and push its missing premises, and once more, after them, to become a node.
     stack: list[tuple[tuple, tuple | None]] = [((pred, tuple(args)), None)]
@@ -143,7 +144,14 @@ def extract_into(model, pred: str, args: tuple, index: dict[tuple, int], nodes: 
                 # A lemma is keyed by its fact and valid while the fact has the same derivation: the
                 # same rule and the same premises (which are checked in turn when visited).
                 if step is None or step[0] != prov:
-                    step = lemmas[key] = _AXIOM if prov is None else _step(rules[prov[0]], key[1], prov)
+                    if prov is None:
+                        step = _AXIOM
+                    else:
+                        shaped = shapes.get(prov[0])
+                        if shaped is None:
+                            shaped = shapes[prov[0]] = (rules[prov[0]], _shape(rules[prov[0]]))
+                        step = _step_of(*shaped, prov)
+                    lemmas[key] = step
                 waiting = False
                 for premise in reversed(step[2]):
                     if premise not in index:
@@ -162,9 +170,8 @@ def extract_into(model, pred: str, args: tuple, index: dict[tuple, int], nodes: 
 _AXIOM = (None, None, (), (), ())
 
 
-def _step(clause: Clause, head: tuple, prov: tuple) -> tuple:
+def _step_of(clause: Clause, shape: _Shape, prov: tuple) -> tuple:
     """A lemma: `(provenance, clause, premise keys, subst, checks)` of a fact derived by `clause`."""
-    shape = _shape(clause)
     premises = prov[1:]
     subst, checks = shape.instantiate(premises)
     return prov, clause, tuple(zip(shape.preds, premises)), subst, checks
