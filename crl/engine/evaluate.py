@@ -49,8 +49,9 @@ class Stats:
 
 def make_relations(program: Program) -> dict[str, Relation]:
     relations = {pred: Relation(pred, arity) for pred, (arity, _) in program.arities.items()}
+    derived = program.derived()
     for pred, rows in program.facts.items():
-        relations[pred].add_inputs(rows)
+        relations[pred].add_inputs(rows, share=pred not in derived)
     return relations
 
 

@@ -9,7 +9,8 @@ mapped to its provenance; `advance()` moves `new` into `facts` and makes it the 
 tuple is `new` -> `delta` -> stable in `facts`. Input relations simply never get `new` tuples.
 
 Invariants, always:
-- `facts[t]` is the provenance of `t`: None for an input fact, else `(rule id, premise, ...)`,
+- `facts[t]` is the provenance of `t`: None for an input fact (`facts` is a dict, or, for a relation
+  no rule derives, the frozen `Rows` its fact file gave, shared with the program and never written), else `(rule id, premise, ...)`,
   the premises being the tuples matched by the rule's positive body atoms in body order, or,
   when evaluation recorded it compactly, a `Derived` (rule id and rank, premises found later).
 - every index holds exactly `facts`, keyed by the values at its positions (a bare value for
@@ -31,6 +32,8 @@ Under incremental maintenance (crl/engine/maintain.py), which calls `insert` and
 from __future__ import annotations
 
 from operator import itemgetter
+
+from crl.program.inputs import Rows
 
 
 _ABSENT = object()
@@ -69,17 +72,31 @@ class Relation:
     def __repr__(self) -> str:
         return f"Relation({self.name}/{self.arity}: {len(self.facts)} facts)"
 
-    def add_inputs(self, rows) -> None:
-        """Add input facts (provenance None); indexes built later see them, existing ones get them now."""
+    def add_inputs(self, rows, *, share: bool = False) -> None:
+        """Add input facts (provenance None); indexes built later see them, existing ones get them now.
+
+        `share`: the relation is never derived, so a frozen `Rows` from a fact file (crl/program/inputs.py),
+        which reads as a dict from tuple to None, becomes `facts` itself, uncopied; whatever writes the
+        relation later (`insert`, `discard`, more inputs) first takes a dict of its own (`_own`).
+        """
+        if not self.facts and not self.indexes and share and type(rows) is Rows:
+            self.facts = rows
+            return
         if not self.facts:  # one dict, not a second one copied into the first: on millions of facts that is the peak
             self.facts = dict.fromkeys(rows)
             for row in self.facts if self.indexes else ():
                 self._index_one(row)
             return
+        self._own()
         for row in rows:  # a tuple already there keeps its provenance
             if row not in self.facts:
                 self.facts[row] = None
                 self._index_one(row)
+
+    def _own(self) -> None:
+        """Make `facts` a dict of this relation's own before it is written (it may be a shared `Rows`)."""
+        if type(self.facts) is not dict:
+            self.facts = dict.fromkeys(self.facts)
 
     def index(self, positions: tuple[int, ...]) -> dict:
         """The hash index on `positions`, built from the current facts the first time it is asked for."""
@@ -94,12 +111,14 @@ class Relation:
 
     def insert(self, row: tuple, provenance) -> None:
         """Add one tuple, or replace the provenance of one already there, keeping every index."""
+        self._own()
         if row not in self.facts:
             self._index_one(row)
         self.facts[row] = provenance
 
     def discard(self, row: tuple) -> None:
         """Remove one tuple and its index entries, if present: O(1) per index."""
+        self._own()
         if self.facts.pop(row, _ABSENT) is _ABSENT:
             return
         for positions, idx in self.indexes.items():

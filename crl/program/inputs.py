@@ -51,6 +51,39 @@ _TO_COMMAS = {sep: bytes.maketrans(b"\n" + sep.encode(), b",,") for sep in ("\t"
 _NOT_SEPARATORS = {sep: bytes(b for b in range(256) if b not in (ord(sep), ord("\n"))) for sep in ("\t", ",")}
 
 
+class Rows(frozenset):
+    """The rows a fact file gave: a frozenset of tuples that also reads as the engine's dict from each
+    tuple to its provenance, None for an input fact (crl/engine/relation.py), so the engine's relation of an
+    input-only predicate is this set itself, not a dict copied from it (5 million facts: 1.4 s and 52
+    bytes a fact). Frozen, so that sharing it is safe: the program's facts and the model's relation
+    cannot drift apart; whatever writes facts (`Program.add_facts`, incremental maintenance) first takes
+    a copy of its own.
+
+    >>> rows = Rows({("a", 1)})
+    >>> rows == {("a", 1)}, rows[("a", 1)], rows.get(("b", 2), "absent"), list(rows.items())
+    (True, None, 'absent', [(('a', 1), None)])
+    """
+
+    __slots__ = ()
+
+    def __getitem__(self, row):
+        if row in self:
+            return None
+        raise KeyError(row)
+
+    def get(self, row, default=None):
+        return None if row in self else default
+
+    def keys(self):
+        return self
+
+    def values(self):
+        return repeat(None, len(self))
+
+    def items(self):
+        return zip(self, repeat(None))
+
+
 class _Bad(Exception):
     """A field that is not a value: the field as written, and what is wrong with it."""
 
@@ -60,7 +93,7 @@ class _Bad(Exception):
 
 
 def read_facts(path: Path, shown: str, arity: int | None, *, pred: str, span: Span | None = None,
-               where: Span | None = None) -> set[tuple]:
+               where: Span | None = None) -> Rows:
     """The rows of the fact file `path` (named `shown` in errors, as the user wrote it) for `pred`.
 
     `arity` is the program's arity of `pred` (None: the file's first line decides); `span` is the
@@ -85,7 +118,7 @@ def read_facts(path: Path, shown: str, arity: int | None, *, pred: str, span: Sp
 
 
 def _decode(data: bytes, kind: str, path: Path, shown: str, arity: int | None, pred: str, span: Span | None,
-            where: Span | None) -> set[tuple]:
+            where: Span | None) -> Rows:
     if kind == "parquet":
         return _parquet(path, shown, arity, pred, span)
     rows = _all_integers(data, "\t" if kind == "tsv" else ",", arity)
@@ -102,7 +135,7 @@ def _decode(data: bytes, kind: str, path: Path, shown: str, arity: int | None, p
     return _text(text.removeprefix("\ufeff"), shown, arity, pred, where, "\t" if kind == "tsv" else ",")
 
 
-def _all_integers(data: bytes, sep: str, arity: int | None) -> set[tuple] | None:
+def _all_integers(data: bytes, sep: str, arity: int | None) -> Rows | None:
     """The rows of a file holding integers only, every line with the same number of fields; None for
     any other file, which the careful reader then reads (and finds the line that is wrong, if any).
 
@@ -143,7 +176,7 @@ def _all_integers(data: bytes, sep: str, arity: int | None) -> set[tuple] | None
         values.pop()
     if len(values) != fields * lines:  # cannot happen: each line has `fields` non-empty fields
         return None
-    return set(zip(*[iter(values)] * fields))
+    return Rows(zip(*[iter(values)] * fields))
 
 
 def _read_bytes(path: Path, shown: str, span: Span | None) -> bytes:
@@ -162,7 +195,7 @@ def _read_bytes(path: Path, shown: str, span: Span | None) -> bytes:
         raise InputError(f"cannot read {shown}: {exc.strerror}", span) from None
 
 
-def _text(text: str, shown: str, arity: int | None, pred: str, where: Span | None, sep: str) -> set[tuple]:
+def _text(text: str, shown: str, arity: int | None, pred: str, where: Span | None, sep: str) -> Rows:
     if "\r" in text:
         text = text.replace("\r\n", "\n").removesuffix("\r")
     source = Source(shown, text)
@@ -175,7 +208,7 @@ def _text(text: str, shown: str, arity: int | None, pred: str, where: Span | Non
     else:  # blank lines, quoted CSV fields or a line of the wrong arity: line by line
         lines = [line for line in body.split("\n") if line]
         if not lines:
-            return set()
+            return Rows()
         if sep == "," and '"' in text:
             return _quoted_csv(lines, source, arity, pred, where)
         arity = lines[0].count(sep) + 1 if arity is None else arity
@@ -195,7 +228,7 @@ def _text(text: str, shown: str, arity: int | None, pred: str, where: Span | Non
             columns[j] = _column(columns[j], sep == "\t")
     except _Bad as bad:
         raise _locate_value(source, bad, sep) from None
-    return set(zip(*columns))
+    return Rows(zip(*columns))
 
 
 def _regular(body: str, sep: str, arity: int) -> bool:
@@ -228,28 +261,27 @@ def _column(column: list[str], quoting: bool) -> list:
 
 
 def _by_field(column: list[str], quoting: bool) -> list:
+    """The values of a column holding a symbol: each distinct field is typed once, in the order of its
+    first occurrence (so a bad field found is the first in the column), and the column is then
+    mapped through those values at C speed, each symbol interned once."""
     from crl.program.program import value_problem
 
-    seen: dict[str, int | str] = {}
-    out = []
-    for field in column:
-        value = seen.get(field)
-        if value is None:
-            if _INTEGER.match(field):
-                value = _integer(field)
-            elif quoting and field.startswith('"'):
-                if not _CRL_STRING.match(field):
-                    raise _Bad(field, "a field that starts with '\"' is a quoted symbol, and this one is not closed "
-                               "as one", 'write it as a crl string, e.g. "New \\"York\\"", or drop the quotes')
-                value = sys.intern(_unescape(field))
-            else:
-                value = sys.intern(field)
-            problem = value_problem(value)
-            if problem:
-                raise _Bad(field, f"the value {problem}")
-            seen[field] = value
-        out.append(value)
-    return out
+    seen: dict[str, int | str | None] = dict.fromkeys(column)
+    for field in seen:
+        if _INTEGER.match(field):
+            value = _integer(field)
+        elif quoting and field.startswith('"'):
+            if not _CRL_STRING.match(field):
+                raise _Bad(field, "a field that starts with '\"' is a quoted symbol, and this one is not closed "
+                           "as one", 'write it as a crl string, e.g. "New \\"York\\"", or drop the quotes')
+            value = sys.intern(_unescape(field))
+        else:
+            value = sys.intern(field)
+        problem = value_problem(value)
+        if problem:
+            raise _Bad(field, f"the value {problem}")
+        seen[field] = value
+    return list(map(seen.__getitem__, column))
 
 
 def _integer(field: str) -> int:
@@ -306,7 +338,7 @@ def _locate_value(source: Source, bad: _Bad, sep: str) -> InputError:
     return InputError(bad.message, code="bad_value", hint=bad.hint)
 
 
-def _quoted_csv(lines: list[str], source: Source, arity: int | None, pred: str, where: Span | None) -> set[tuple]:
+def _quoted_csv(lines: list[str], source: Source, arity: int | None, pred: str, where: Span | None) -> Rows:
     """CSV with quoted fields, line by line (RFC 4180 quoting, without fields that span lines)."""
     from crl.program.program import value_problem
 
@@ -345,10 +377,10 @@ def _quoted_csv(lines: list[str], source: Source, arity: int | None, pred: str, 
                                f"{arity}", Span(source, number, 1, number, len(line) + 1), code="arity_mismatch",
                                notes=notes, hint="separate fields with a comma; quote a field that holds one")
         rows.add(tuple(row))
-    return rows
+    return Rows(rows)
 
 
-def _parquet(path: Path, shown: str, arity: int | None, pred: str, span: Span | None) -> set[tuple]:
+def _parquet(path: Path, shown: str, arity: int | None, pred: str, span: Span | None) -> Rows:
     try:
         import pyarrow.parquet as pq
         import pyarrow.types as pt
@@ -380,7 +412,7 @@ def _parquet(path: Path, shown: str, arity: int | None, pred: str, span: Span | 
         else:
             raise InputError(f"{where} is of type {column.type}; crl reads integer and string columns", span,
                              hint="cast the column to int64 or string before writing the file")
-    return set(zip(*columns))
+    return Rows(zip(*columns))
 
 
 def folder_inputs(folder: str | Path) -> list[n.Input]:

@@ -128,7 +128,11 @@ class Program:
             checked.append(tuple(sys.intern(v) if isinstance(v, str) else v for v in row))
         if arity is not None and pred not in self.arities:
             self.arities[pred] = (arity, None)
-        self.facts.setdefault(pred, set()).update(checked)
+        rows = self.facts.get(pred, set())
+        if type(rows) is not set:  # the frozen rows of a fact file, which a model may share: copied, never written
+            rows = set(rows)
+        rows.update(checked)
+        self.facts[pred] = rows
 
 
 def _iterable(rows) -> bool:
@@ -290,7 +294,8 @@ def _read_input(item: n.Input, arities: dict, facts: dict[str, set]) -> None:
         return
     if known is None:
         arities[item.pred] = (len(next(iter(rows))), item.span)
-    if item.pred in facts:
+    if item.pred in facts:  # a set of its own: the file's rows are frozen (inputs.Rows), shared with the engine
+        facts[item.pred] = set(facts[item.pred]) if type(facts[item.pred]) is not set else facts[item.pred]
         facts[item.pred].update(rows)
     else:
         facts[item.pred] = rows
