@@ -288,3 +288,95 @@ def test_integers_the_fast_reader_declines_keep_their_meaning(tmp_path):
     assert inputs._all_integers(content.encode(), "\t", 2) is None
     assert program(tmp_path, {"edge.tsv": content}).facts["edge"] == {(1, -2), (7, 0), ("-", "1-2")}
     assert program(tmp_path, {"edge.tsv": "1\t-2\r\n0\t-0\r\n"}).facts["edge"] == {(1, -2), (0, 0)}
+
+
+# Files with symbols: the column reader (each distinct field typed once, the column mapped at C speed)
+# against a deliberately simple reader written here, line by line and field by field.
+_field = st.one_of(st.integers(-10**20, 10**20).map(str), _odd, st.sampled_from(["a", "b", "New York", "x_1", "é"]),
+                   st.text(st.characters(blacklist_categories=("Cs",), blacklist_characters="\t\n\r\"\ufeff"),
+                           max_size=4))
+
+
+def _simple_tsv(text: str, arity: int):
+    """What a TSV file means by the documented rules, without any of the reader's shortcuts: ("rows", rows);
+    ("arity", the first line of another number of fields); or ("bad", the fields that are not values)."""
+    lines = text.replace("\r\n", "\n").removesuffix("\r").split("\n")
+    for number, line in enumerate(lines, 1):
+        if line and len(line.split("\t")) != arity:
+            return "arity", number
+    rows, bad = set(), set()
+    for line in filter(None, lines):
+        row = []
+        for field in line.split("\t"):
+            if re.fullmatch("-?[0-9]+", field):
+                if len(field.lstrip("-")) > 4300:
+                    bad.add(field)
+                row.append(int(field) if len(field.lstrip("-")) <= 4300 else None)
+            elif field.startswith('"'):
+                if not re.fullmatch(r'"(?:[^"\\\n]|\\.)*"', field):
+                    bad.add(field)
+                escapes = {"n": "\n", "t": "\t"}
+                row.append(re.sub(r"\\(.)", lambda m: escapes.get(m.group(1), m.group(1)), field[1:-1]))
+            else:
+                row.append(field)
+        rows.add(tuple(row))
+    return ("bad", bad) if bad else ("rows", rows)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 3), st.lists(st.lists(_field, min_size=1, max_size=4), min_size=1, max_size=10),
+       st.integers(0, 12), st.booleans())
+def test_a_file_with_symbols_reads_as_a_simple_line_by_line_reader_says(tmp_path_factory, arity, drawn, odd, final):
+    lines = [(fields * arity)[:arity] for fields in drawn]
+    if odd < len(lines):  # now and then one line of another number of fields
+        lines[odd] = lines[odd] + ["extra"] if odd % 2 else lines[odd][:-1]
+    text = "\n".join("\t".join(line) for line in lines) + ("\n" if final else "")
+    folder = tmp_path_factory.mktemp("symbols")
+    (folder / "edge.tsv").write_text(text, encoding="utf-8")
+    expected = _simple_tsv(text, arity)
+    try:
+        rows = inputs.read_facts(folder / "edge.tsv", "edge.tsv", arity, pred="edge")
+    except crl.CrlError as exc:
+        span = exc.span
+        assert span.source.name == "edge.tsv"
+        if expected[0] == "arity":
+            assert exc.code == "arity_mismatch" and span.line == expected[1], (str(exc), expected)
+        else:  # the field at the error's line and column is one the simple reader finds bad
+            assert exc.code == "bad_value" and expected[0] == "bad", (str(exc), expected)
+            line = text.replace("\r\n", "\n").split("\n")[span.line - 1]
+            assert line[span.col - 1:].split("\t")[0] in expected[1], (str(exc), expected)
+    else:
+        assert expected[0] == "rows" and rows == expected[1], expected
+        assert all(type(v) in (int, str) for row in rows for v in row)
+        assert all(v is sys.intern(v) for row in rows for v in row if type(v) is str)  # one object per symbol
+
+
+def test_a_file_s_rows_are_handed_to_the_engine_uncopied_and_stay_frozen(tmp_path):
+    from crl.engine.evaluate import make_relations
+
+    files = {"edge.tsv": "a\t1\nb\t2\n", "more.tsv": "c\t3\n"}
+    loaded = program(tmp_path, files, '#input edge "edge.tsv"\n#input start "more.tsv"\n' + RULES)
+    rows = loaded.facts["edge"]
+    assert isinstance(rows, inputs.Rows) and rows == {("a", 1), ("b", 2)}
+    relations = make_relations(loaded)
+    assert relations["edge"].facts is rows  # edge is only read: the relation is the file's rows
+    model = crl.evaluate(loaded)
+    assert model.provenance("edge", ("a", 1)) is None and model.relation("edge").facts.get(("z", 0), 7) == 7
+    with pytest.raises(KeyError):
+        model.provenance("edge", ("z", 0))
+    relations["edge"].insert(("c", 3), None)  # a write takes a dict of the relation's own first
+    relations["edge"].discard(("a", 1))
+    assert rows == {("a", 1), ("b", 2)} and set(relations["edge"].facts) == {("b", 2), ("c", 3)}
+    loaded.add_facts("edge", [("d", 4)])  # so does the program
+    assert rows == {("a", 1), ("b", 2)} and loaded.facts["edge"] == {("a", 1), ("b", 2), ("d", 4)}
+    assert model.facts("path") == {("a", 1), ("b", 2)}
+    twice = program(tmp_path, files, '#input edge "edge.tsv"\n#input edge "more.tsv"\n' + RULES)
+    assert twice.facts["edge"] == {("a", 1), ("b", 2), ("c", 3)}
+    derived = program(tmp_path, files, '#input path "edge.tsv"\n' + RULES + "path(c, d).\n")
+    assert crl.evaluate(derived).facts("path") == {("a", 1), ("b", 2), ("c", "d")}
+
+
+def test_a_blank_last_line_of_a_one_column_file_is_no_fact(tmp_path):
+    text = '#input node "node.tsv"\nseen(X) :- node(X).\n'
+    for content in ("0\na\n\n", "a\nb\n\n\n", "\na\n"):
+        assert "" not in {v for (v,) in program(tmp_path, {"node.tsv": content}, text).facts["node"]}, content

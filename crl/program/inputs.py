@@ -235,7 +235,7 @@ def _regular(body: str, sep: str, arity: int) -> bool:
     """Whether every line of `body` (no final newline) has exactly `arity` fields and none is blank:
     the file's separators and newlines, in order, must be `arity - 1` separators then a newline, repeated.
     Compared as bytes at C speed, without a list of lines."""
-    if body.startswith("\n") or "\n\n" in body:
+    if body.startswith("\n") or body.endswith("\n") or "\n\n" in body:  # a blank line: skipped, not a field
         return False
     marks = body.encode().translate(None, _NOT_SEPARATORS[sep])
     lines = marks.count(b"\n") + 1
