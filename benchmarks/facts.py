@@ -9,6 +9,7 @@ process through measure.py (interleaved, median of --repeat):
   derives a handful of facts: the run is the facts' loading;
 - a plain reader, `len({tuple(map(int, line.split("\\t"))) for line in file})`: the set of tuples any Python
   program would hold;
+- with --symbols, the nodes are symbols (`n17`) and the plain reader keeps the split strings;
 - with --crl-text, `crl run` on the same facts written as `edge(a, b).` lines (the grammar's fast path).
 `--breakdown` loads the program in this process and counts, with tracemalloc, what the program's fact sets, the
 engine's relation and its index, and provenance hold per fact.
@@ -29,19 +30,23 @@ HERE = Path(__file__).resolve().parent
 PROGRAM = "into_one(X) :- edge(X, 1).\n"
 PLAIN = ("import sys\nwith open(sys.argv[1], encoding='utf-8') as f:\n"
          "    rows = {tuple(map(int, line.split('\\t'))) for line in f}\nprint(len(rows))\n")
+PLAIN_SYMBOLS = ("import sys\nwith open(sys.argv[1], encoding='utf-8') as f:\n"
+                 "    rows = {tuple(line.rstrip('\\n').split('\\t')) for line in f}\nprint(len(rows))\n")
 
 
-def write_facts(folder: Path, n: int) -> int:
-    """DIR/edge.tsv with `n` distinct random edges over n // 5 nodes; returns how many were written."""
+def write_facts(folder: Path, n: int, symbols: bool = False) -> int:
+    """DIR/edge.tsv with `n` distinct random edges over n // 5 nodes (named `n17` with `symbols`, else
+    integers); returns how many were written."""
     rng = random.Random(1)
     nodes = max(2, n // 5)
     edges: set[tuple[int, int]] = set()
     while len(edges) < n:
         edges.add((rng.randrange(nodes), rng.randrange(nodes)))
     with open(folder / "edge.tsv", "w", encoding="utf-8") as f:
-        f.write("".join(f"{a}\t{b}\n" for a, b in edges))
+        name = "n" if symbols else ""
+        f.write("".join(f"{name}{a}\t{name}{b}\n" for a, b in edges))
     (folder / "trivial.crl").write_text(PROGRAM, encoding="utf-8")
-    (folder / "plain.py").write_text(PLAIN, encoding="utf-8")
+    (folder / "plain.py").write_text(PLAIN_SYMBOLS if symbols else PLAIN, encoding="utf-8")
     return len(edges)
 
 
@@ -80,7 +85,7 @@ def breakdown(folder: Path, n: int) -> None:
     facts = len(program.facts["edge"])
     print(f"{facts} facts ({n} asked for); bytes per fact:")
     print(f"  the program's fact set (tuples, their integers, the set): {(loaded - base) / facts:7.1f}")
-    print(f"  the engine's relation (a dict of the same tuples):        {(in_relation - loaded) / facts:7.1f}")
+    print(f"  the engine's relation (the same Rows, handed over):       {(in_relation - loaded) / facts:7.1f}")
     print(f"  one hash index on one position:                           {(indexed - in_relation) / facts:7.1f}")
     print(f"  the evaluated model, proofs on (relation, index, derived): {(evaluated - loaded) / facts:7.1f}")
     print(f"  peak while loading, per fact:                             {(peak - base) / facts:7.1f}")
@@ -92,6 +97,7 @@ def main() -> None:
     parser.add_argument("--facts", type=int, default=5_000_000, metavar="N")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--crl-text", action="store_true", help="also run crl on the facts written as .crl lines")
+    parser.add_argument("--symbols", action="store_true", help="nodes named n17 (symbols), not integers")
     parser.add_argument("--breakdown", action="store_true", help="bytes per fact by structure, in process")
     parser.add_argument("--workdir", metavar="DIR", help="keep the files here (default: a temporary folder)")
     parser.add_argument("--timeout", type=float, default=600)
@@ -99,7 +105,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(args.workdir or tmp)
         folder.mkdir(parents=True, exist_ok=True)
-        n = write_facts(folder, args.facts)
+        n = write_facts(folder, args.facts, args.symbols)
         if args.breakdown:
             breakdown(folder, n)
             return

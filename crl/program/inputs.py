@@ -14,8 +14,10 @@ string columns symbols.
 
 Invariant: nothing is kept per fact but its tuple: no syntax node, no span. A file of integers
 only is parsed as one JSON array, without a string per field (`_all_integers`); any other file is
-read column by column: a column of plain integers is converted by one `map(int, ...)`, and each
-distinct symbol is interned once. Errors are always found by the column reader, at file:line:col.
+read column by column: a column of plain integers is converted by one `map(int, ...)`, any other
+column has each distinct field typed once (integer, symbol interned once, or error) and is then
+mapped through them at C speed. Errors are always found by the column reader, at file:line:col.
+The rows come back as one frozen `Rows`, which the engine takes as an input relation uncopied.
 """
 
 from __future__ import annotations
