@@ -11,6 +11,7 @@ process through measure.py (interleaved, median of --repeat):
   program would hold;
 - with --symbols, the nodes are symbols (`n17`) and the plain reader keeps the split strings;
 - with --crl-text, `crl run` on the same facts written as `edge(a, b).` lines (the grammar's fast path).
+`--index-build` times building the index on position 0 in process: the engine's loop against bulk groupings.
 `--breakdown` loads the program in this process and counts, with tracemalloc, what the program's fact sets, the
 engine's relation and its index, and provenance hold per fact.
 """
@@ -92,12 +93,56 @@ def breakdown(folder: Path, n: int) -> None:
     print(f"  derived: {len(model.facts('into_one'))} into_one facts")
 
 
+def index_build(folder: Path) -> None:
+    """CPU seconds, in this process, to build the hash index on position 0 of the loaded edges: the engine's
+    loop (`Relation.index`) against two bulk groupings, which must give the same index, bucket order included."""
+    import gc
+    import time
+    from itertools import groupby
+    from operator import itemgetter
+
+    import crl
+    from crl.engine.relation import Relation
+
+    rows = crl.load(folder / "trivial.crl", facts=folder).facts["edge"]
+    key = itemgetter(0)
+
+    def engine():
+        rel = Relation("edge", 2)
+        rel.add_inputs(rows, share=True)
+        return rel.index((0,))
+
+    def sort_groupby():  # sorted is stable: each bucket keeps the rows' order
+        grouped = {k: dict.fromkeys(g) for k, g in groupby(sorted(rows, key=key), key)}
+        return {k: grouped[k] for k in dict.fromkeys(map(key, rows))}
+
+    def lists_then_dicts():
+        lists: dict = {}
+        add = lists.setdefault
+        for row in rows:
+            add(key(row), []).append(row)
+        return {k: dict.fromkeys(v) for k, v in lists.items()}
+
+    gc.disable()
+    reference = None
+    for name, build in {"engine loop": engine, "sorted + groupby": sort_groupby,
+                        "setdefault lists, then dicts": lists_then_dicts}.items():
+        started = time.process_time()
+        built = build()
+        seconds = time.process_time() - started
+        reference = reference or built
+        assert list(built) == list(reference) and all(list(built[k]) == list(reference[k]) for k in reference)
+        print(f"{name:30}{seconds:7.2f} s CPU")
+        del built
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--facts", type=int, default=5_000_000, metavar="N")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--crl-text", action="store_true", help="also run crl on the facts written as .crl lines")
     parser.add_argument("--symbols", action="store_true", help="nodes named n17 (symbols), not integers")
+    parser.add_argument("--index-build", action="store_true", help="ways of building an index, in process")
     parser.add_argument("--breakdown", action="store_true", help="bytes per fact by structure, in process")
     parser.add_argument("--workdir", metavar="DIR", help="keep the files here (default: a temporary folder)")
     parser.add_argument("--timeout", type=float, default=600)
@@ -108,6 +153,9 @@ def main() -> None:
         n = write_facts(folder, args.facts, args.symbols)
         if args.breakdown:
             breakdown(folder, n)
+            return
+        if args.index_build:
+            index_build(folder)
             return
         crl_bin = str(Path(sys.executable).parent / "crl")
         engines = {"crl --facts": [sys.executable, crl_bin, "run", str(folder / "trivial.crl"), "--facts",

@@ -12,6 +12,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from crl.engine.relation import Relation
+from crl.program.inputs import Rows
 
 ARITY = 3
 rows = st.tuples(*[st.integers(0, 3)] * ARITY)
@@ -34,10 +35,17 @@ def expected_index(facts: dict, where: tuple[int, ...]) -> dict:
     return out
 
 
-@given(st.lists(operations, max_size=40))
-def test_every_change_keeps_every_index_exact_and_in_insertion_order(ops):
+@given(st.lists(rows, max_size=6), st.lists(operations, max_size=40))
+def test_every_change_keeps_every_index_exact_and_in_insertion_order(shared, ops):
     rel = Relation("r", ARITY)
-    facts: dict = {}  # the reference: row -> provenance, in the order rows were added
+    # A fact file's frozen rows, handed over uncopied: the relation reads them as a dict to None and
+    # takes a dict of its own before any write, leaving the rows as they were.
+    given_rows = Rows(shared)
+    rel.add_inputs(given_rows, share=True)
+    assert rel.facts is given_rows or not shared
+    if shared:  # sharing is for a relation no rule derives (make_relations): evaluation never writes it
+        ops = [op for op in ops if op[0] != "derive"]
+    facts: dict = dict.fromkeys(rel.facts)  # the reference: row -> provenance, in the order rows were added
     for op in ops:
         kind = op[0]
         if kind == "inputs":
@@ -59,6 +67,7 @@ def test_every_change_keeps_every_index_exact_and_in_insertion_order(ops):
         else:
             rel.index(op[1])
         assert list(rel.facts.items()) == list(facts.items())
+        assert given_rows == set(shared)
         for where, idx in rel.indexes.items():
             assert {key: list(bucket) for key, bucket in idx.items()} == expected_index(facts, where), where
 

@@ -79,7 +79,7 @@ class Relation:
         which reads as a dict from tuple to None, becomes `facts` itself, uncopied; whatever writes the
         relation later (`insert`, `discard`, more inputs) first takes a dict of its own (`_own`).
         """
-        if not self.facts and not self.indexes and share and type(rows) is Rows:
+        if not self.facts and not self.indexes and share and type(rows) is Rows and rows:
             self.facts = rows
             return
         if not self.facts:  # one dict, not a second one copied into the first: on millions of facts that is the peak
