@@ -14,9 +14,8 @@ string columns symbols.
 
 Invariant: nothing is kept per fact but its tuple: no syntax node, no span. A file of integers
 only is parsed as one JSON array, without a string per field (`_all_integers`); any other file is
-read column by column: a column of plain integers is converted by one `map(int, ...)`, any other
-column has each distinct field typed once (integer, symbol interned once, or error) and is then
-mapped through them at C speed. Errors are always found by the column reader, at file:line:col.
+read column by column: a column of plain integers is converted by one `map(int, ...)`, and each
+distinct symbol is interned once. Errors are always found by the column reader, at file:line:col.
 The rows come back as one frozen `Rows`, which the engine takes as an input relation uncopied.
 """
 
@@ -263,27 +262,28 @@ def _column(column: list[str], quoting: bool) -> list:
 
 
 def _by_field(column: list[str], quoting: bool) -> list:
-    """The values of a column holding a symbol: each distinct field is typed once, in the order of its
-    first occurrence (so a bad field found is the first in the column), and the column is then
-    mapped through those values at C speed, each symbol interned once."""
     from crl.program.program import value_problem
 
-    seen: dict[str, int | str | None] = dict.fromkeys(column)
-    for field in seen:
-        if _INTEGER.match(field):
-            value = _integer(field)
-        elif quoting and field.startswith('"'):
-            if not _CRL_STRING.match(field):
-                raise _Bad(field, "a field that starts with '\"' is a quoted symbol, and this one is not closed "
-                           "as one", 'write it as a crl string, e.g. "New \\"York\\"", or drop the quotes')
-            value = sys.intern(_unescape(field))
-        else:
-            value = sys.intern(field)
-        problem = value_problem(value)
-        if problem:
-            raise _Bad(field, f"the value {problem}")
-        seen[field] = value
-    return list(map(seen.__getitem__, column))
+    seen: dict[str, int | str] = {}
+    out = []
+    for field in column:
+        value = seen.get(field)
+        if value is None:
+            if _INTEGER.match(field):
+                value = _integer(field)
+            elif quoting and field.startswith('"'):
+                if not _CRL_STRING.match(field):
+                    raise _Bad(field, "a field that starts with '\"' is a quoted symbol, and this one is not closed "
+                               "as one", 'write it as a crl string, e.g. "New \\"York\\"", or drop the quotes')
+                value = sys.intern(_unescape(field))
+            else:
+                value = sys.intern(field)
+            problem = value_problem(value)
+            if problem:
+                raise _Bad(field, f"the value {problem}")
+            seen[field] = value
+        out.append(value)
+    return out
 
 
 def _integer(field: str) -> int:
