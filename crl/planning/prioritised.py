@@ -81,6 +81,7 @@ class _Reservations:
 
     def __init__(self, world: World, free: list[Cell] | None = None):
         self.world = world
+        self.code_bits = sum(world.key_bits().values())
         self.cells: dict[int, list[Cell]] = {}       # agent -> its cell at each time up to its arrival
         self.known: dict[int, list[int]] = {}        # agent -> the mask of the codes it knows at each time
         self.opened: dict[int, tuple[int, int]] = {}  # door bit -> (time, agent) first stood on by its key holder
@@ -96,7 +97,7 @@ class _Reservations:
                  heard: list[tuple[int, int, int]]) -> None:
         """Add an agent's plan as `_read` reads it off its proof."""
         self.cells[agent] = cells
-        self.known[agent] = known
+        self.known[agent] = [k & self.code_bits for k in known]  # not the bits of errands (crl/planning/errands.py)
         for t, bit, sender in heard:
             self.tells[(sender, t)] = (agent, bit)
         bits = self.world.key_bits()
@@ -173,13 +174,14 @@ class _Reservations:
 
 
 def plan_prioritised(program: Program, order: list[int] | None = None, tries: int = 8,
-                     fallback: int = 3, cbs: bool = True) -> TeamPlan:
+                     fallback: int = 3, cbs: bool = True, errands: bool = True) -> TeamPlan:
     """A collision-free joint plan found agent by agent; each agent's plan a checked proof.
 
     With `order`, the agents are planned in that order only. Without, first in the order 1, 2,
     ..., n; when an order fails, the agent that found no way goes first in the next (or, if that
     order was tried, the reverse or a rotation of the last), up to `tries` orders. When no order
-    plans the team and `cbs`, conflict-based search (crl/planning/cbs.py) tries next: its
+    plans the team and `errands`, agents are given errands for the ones that find no way
+    (crl/planning/errands.py): the result then has `errands`. When that fails too and `cbs`, conflict-based search (crl/planning/cbs.py) tries next: its
     result has `planner == "cbs"`. A team of at most `fallback` agents (at most 4) that neither
     plans is planned by the centralised planner (`plan_agents`); the result then has its one
     joint proof and `planner == "centralised"`.
@@ -207,6 +209,12 @@ def plan_prioritised(program: Program, order: list[int] | None = None, tries: in
     if not result.solvable and len(tried) > 1:
         result.explanation += f" (tried {len(tried)} orders)"
     small = len(agents) <= min(fallback, MAX_CENTRALISED)
+    if not result.solvable and failed is not None and order is None and errands:
+        helped = _with_errands(program, world, timed, result)
+        states += helped.states
+        if helped.solvable:
+            helped.states, helped.seconds = states, time.perf_counter() - started
+            return helped
     if not result.solvable and failed is not None and order is None and cbs:
         from crl.planning.cbs import MAX_NODES, SECONDS, SMALL_NODES, SMALL_SECONDS, plan_cbs
 
@@ -230,20 +238,43 @@ def plan_prioritised(program: Program, order: list[int] | None = None, tries: in
     return result
 
 
-def _plan_in_order(program: Program, world: World, timed: Program, order: list[int]) -> tuple[TeamPlan, int | None]:
-    """The plan in `order`, or no plan and the agent that found no way (None if no order can help)."""
+def _with_errands(program: Program, world: World, timed: Program, failed: TeamPlan) -> TeamPlan:
+    """Prioritised planning with errands (crl/planning/errands.py) after every order failed; on failure,
+    the explanation of `failed` says so."""
+    from crl.planning.errands import plan_errands
+
+    helped = plan_errands(program, world, timed, sorted(world.agents))
+    if helped.solvable:
+        helped.explanation = failed.explanation + "; planned with " + helped.explanation
+    else:
+        failed.explanation += "; with errands: " + helped.explanation
+    return helped
+
+
+def _plan_in_order(program: Program, world: World, timed: Program, order: list[int], errands: dict | None = None,
+                   seen: dict | None = None) -> tuple[TeamPlan, int | None]:
+    """The plan in `order`, or no plan and the agent that found no way (None if no order can help). With
+    `errands` (agent -> its errands, crl/planning/errands.py), each agent's search runs its errands; into
+    `seen`, the plans read so far (`reads`, agent -> `_read` of its proof) and the last search's model."""
+    from crl.planning.errands import errand_facts
+
     codes = codes_of(program)
+    reads: dict[int, tuple] = {}
+    if seen is not None:
+        seen["reads"] = reads
     plans = _Reservations(world)
     proofs: dict[int, Proof] = {}
     states = 0
     model = None
     for agent in order:
         for horizon in dict.fromkeys((plans.short_horizon(), plans.horizon())):
-            given = plans.facts(agent, horizon)
+            given = plans.facts(agent, horizon) | errand_facts((errands or {}).get(agent, ()))
             searched = timed.with_facts({pred: (rows, timed.facts.get(pred, set())) for pred, rows in given.items()})
             model = evaluate(searched, goals=["timed_goal"], stop_when="timed_goal")
             states += model.count("at_t")
             goals = model.facts("timed_goal")
+            if seen is not None:
+                seen["model"] = model
             if goals or not any(row[0] == horizon for row in model.facts("at_t")):
                 break  # found, or no state reached the horizon: a longer one finds nothing either
         if not goals and not any(row[0] == agent for row in model.facts("agent_goal")):
@@ -259,7 +290,8 @@ def _plan_in_order(program: Program, world: World, timed: Program, order: list[i
             return result, agent
         proof = kept(extract(model, "timed_goal", min(goals)))
         proofs[agent] = proof
-        plans.add(agent, proof)
+        reads[agent] = _read(proof)
+        plans.add_read(agent, *reads[agent])
     result = _team_plan(world, plans, proofs, order, codes)
     result.states = states
     hooks = with_hooks(world, model)
