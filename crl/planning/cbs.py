@@ -53,6 +53,7 @@ from crl.engine import evaluate
 from crl.grid import World
 from crl.grid.team import TeamSimulator
 from crl.planning.agents import TeamPlan, agent_goals, codes_of, team_world, with_hooks
+from crl.planning.errands import Relaxed, describe, diagnose, errand_facts, tell_errands
 from crl.planning.prioritised import _read, _Reservations, _team_plan, assumes_only, kept, timed_program
 from crl.program import Program
 from crl.proof import Proof, extract
@@ -97,8 +98,10 @@ class _Search:
                      if self.world.is_cell((x, y))]
         self.keys = {bit: cell for cell, letter in self.world.keys.items()
                      for name, bit in self.world.key_bits().items() if name == letter}
-        self.codes = bool(codes_of(program))
+        self.code_letters = codes_of(program)
+        self.codes = bool(self.code_letters)
         self.unsettled = {(x, y, 0) for x, y in self.free}
+        self.errands: dict[int, list] = {}  # agent -> its errands (crl/planning/errands.py)
         self.model = None
         self.searches = 0
         self.states = 0
@@ -152,6 +155,7 @@ class _Search:
     def run(self, agent: int, given: dict[str, set]) -> _Plan | None:
         """One evaluation of the timed rules with `given`: the agent's earliest arrival, or None."""
         timed = self.timed
+        given = given | errand_facts(self.errands.get(agent, ()))
         searched = timed.with_facts({pred: (rows, timed.facts.get(pred, set())) for pred, rows in given.items()})
         model = evaluate(searched, goals=["timed_goal"], stop_when="timed_goal")
         self.model = model
@@ -251,7 +255,7 @@ def _branches(conflict: tuple) -> list[tuple[int, Constraint]]:
     return [(i, ("k", bit)), (j, ("k", bit))]
 
 
-def plan_cbs(program: Program, max_nodes: int = MAX_NODES, seconds: float = SECONDS) -> TeamPlan:
+def plan_cbs(program: Program, max_nodes: int = MAX_NODES, seconds: float = SECONDS, errands: bool = True) -> TeamPlan:
     """A collision-free joint plan by conflict-based search, each agent's plan a checked proof.
 
     >>> import crl
@@ -273,6 +277,7 @@ def plan_cbs(program: Program, max_nodes: int = MAX_NODES, seconds: float = SECO
 
     constraints = {a: frozenset() for a in agents}
     plans: dict[int, _Plan] = {}
+    errands_given: dict = {"words": [], "for_whom": {}, "supplied": set(), "relaxed": None}
     for agent in agents:
         plan = search.plan(agent, constraints[agent], plans)
         if plan is not None:
@@ -282,10 +287,12 @@ def plan_cbs(program: Program, max_nodes: int = MAX_NODES, seconds: float = SECO
     for agent in agents:  # a second try, with every other agent's doors and tells
         if agent not in plans:
             plan = search.plan(agent, constraints[agent], plans)
+            if plan is None and errands:
+                plan = _with_errands(search, agent, constraints, plans, errands_given)
             if plan is None:
                 return failed(f"agent {agent} finds no way to its goal even alone, with the doors the others open "
-                              "and the tells they can make on their own ways (conflict-based search never makes an "
-                              "agent detour for another)")
+                              "and the tells they can make on their own ways"
+                              + (", nor with errands of the others for it" if errands else ""))
             plans[agent] = plan
     if not _refresh(search, constraints, plans):
         return failed("the agents' plans rely on doors or tells that their other plans take away")
@@ -307,6 +314,10 @@ def plan_cbs(program: Program, max_nodes: int = MAX_NODES, seconds: float = SECO
                 return failed("its conflict-free plans did not settle into matching proofs")
             result.explanation = (f"{expanded} constraint-tree nodes expanded, branching on {kinds['v']} vertex, "
                                   f"{kinds['e']} swap and {kinds['k']} key conflicts; {search.searches} agent searches")
+            if search.errands:
+                result.explanation = "errands: " + "; ".join(errands_given["words"]) + ". " + result.explanation
+                result.errands = {a: list(e) for a, e in sorted(search.errands.items())}
+                tell_errands(result, errands_given["relaxed"], search.errands, errands_given["for_whom"])
             return result
         kinds[conflict[0]] += 1
         for agent, constraint in _branches(conflict):
@@ -324,6 +335,50 @@ def plan_cbs(program: Program, max_nodes: int = MAX_NODES, seconds: float = SECO
                 continue
             heapq.heappush(queue, (sum(p.cost for p in replanned.values()), next(tie), child, replanned))
     return failed(f"every branch of the constraint tree ends with an agent that finds no way ({expanded} nodes)")
+
+
+def _with_errands(search: _Search, agent: int, constraints: dict, plans: dict[int, _Plan], given: dict,
+                  depth: int = 0) -> _Plan | None:
+    """The agent's plan after errands of other agents for it (crl/planning/errands.py): each helper is
+    replanned with its new errand (and, if it then finds no way, given errands in turn, a few levels deep)."""
+    world = search.world
+    if given["relaxed"] is None:
+        given["relaxed"] = Relaxed(world, search.model, codes_of_world(search))
+    relaxed = given["relaxed"]
+    for _ in range(3):
+        claims, opened = {}, 0
+        for a, plan in plans.items():
+            claims[a] = plan.masks[-1]
+            for t, cell in enumerate(plan.cells):
+                if cell in relaxed.doors and plan.masks[t] & relaxed.doors[cell]:
+                    opened |= relaxed.doors[cell]
+        free_bit = 1 << len(world.key_bits())
+        for mine in search.errands.values():
+            free_bit = max([free_bit] + [e[5] << 1 for e in mine])
+        new = diagnose(relaxed, agent, dict(world.agents), claims, opened, search.errands, free_bit, given["supplied"])
+        if not new:
+            return None
+        for helper, more in sorted(new.items()):
+            search.errands.setdefault(helper, []).extend(more)
+            given["words"] += [f"agent {helper} {describe(relaxed, e, agent)}" for e in more]
+            given["for_whom"].update((e[5], agent) for e in more)
+            given["supplied"].update((agent, e[3] | e[4]) for e in more)
+        for helper in sorted(new):
+            plan = search.plan(helper, constraints[helper], plans)
+            if plan is None and depth < 3:
+                plan = _with_errands(search, helper, constraints, plans, given, depth + 1)
+            if plan is None:
+                return None
+            plans[helper] = plan
+        plan = search.plan(agent, constraints[agent], plans)
+        if plan is not None:
+            return plan
+    return None
+
+
+def codes_of_world(search: "_Search") -> set[str]:
+    """The code letters of the search's world (the ones whose doors need knowledge, not a key)."""
+    return search.code_letters
 
 
 def _certify(search: _Search, plans: dict[int, _Plan]) -> dict[int, _Plan] | None:

@@ -129,10 +129,12 @@ def _to_goal(relaxed: Relaxed, agent: int, errands: list[Errand]):
 
 
 def diagnose(relaxed: Relaxed, agent: int, starts: dict[int, Cell], claims: dict[int, int], opened: int,
-             errands: dict[int, list[Errand]], free_bit: int) -> dict[int, list[Errand]] | None:
+             errands: dict[int, list[Errand]], free_bit: int,
+             supplied: set = frozenset()) -> dict[int, list[Errand]] | None:
     """The errands that let `agent` through: for each door or code bit its cheapest relaxed way assumes, a
-    helper and its errand (bits from `free_bit` up). None when its way needs nothing of another agent (it is
-    blocked by the others' ways, not by doors or codes), or some bit has no helper.
+    helper and its errand (bits from `free_bit` up), leaving out the bits some errand `supplied` (a set of
+    (agent, bit)) already gives it. None when its way needs nothing more of another agent (it is blocked by
+    the others' ways, not by doors or codes), or some bit has no helper.
 
     `claims[a]`: the keys agent a's plan picks up; `opened`: the doors the plans so far open."""
     claimed = 0
@@ -148,7 +150,7 @@ def diagnose(relaxed: Relaxed, agent: int, starts: dict[int, Cell], claims: dict
     assumed = path[-1][4]
     bit = 1
     while bit <= assumed:
-        if assumed & bit:
+        if assumed & bit and (agent, bit) not in supplied:
             first = next(i for i, s in enumerate(path) if s[4] & bit)
             found = _helper(relaxed, agent, bit, path[:first], starts, claims, opened, errands, free_bit)
             if found is None:
@@ -157,7 +159,7 @@ def diagnose(relaxed: Relaxed, agent: int, starts: dict[int, Cell], claims: dict
             new.setdefault(helper, []).append(errand)
             free_bit <<= 1
         bit <<= 1
-    return new
+    return new or None
 
 
 def _helper(relaxed: Relaxed, agent: int, bit: int, before: list, starts: dict[int, Cell], claims: dict[int, int],
@@ -221,6 +223,7 @@ def plan_errands(program, world: World, timed, order: list[int], rounds: int | N
     errands: dict[int, list[Errand]] = {}
     helps: dict[int, set[int]] = {}  # receiver -> its helpers, planned before it
     for_whom: dict[int, int] = {}  # errand bit -> the agent it is for
+    supplied: set[tuple[int, int]] = set()  # (agent, door or code bit) an errand gives it
     words: list[str] = []
     free_bit = _first_free_bit(world)
     tried: set = set()
@@ -242,7 +245,7 @@ def plan_errands(program, world: World, timed, order: list[int], rounds: int | N
             for t, cell in enumerate(cells):
                 if cell in relaxed.doors and masks[t] & relaxed.doors[cell]:
                     opened |= relaxed.doors[cell]
-        new = diagnose(relaxed, failed, dict(world.agents), claims, opened, errands, free_bit)
+        new = diagnose(relaxed, failed, dict(world.agents), claims, opened, errands, free_bit, supplied)
         if new:
             for helper, more in sorted(new.items()):
                 errands.setdefault(helper, []).extend(more)
@@ -250,6 +253,7 @@ def plan_errands(program, world: World, timed, order: list[int], rounds: int | N
                 free_bit = max(free_bit, max(e[5] for e in more) << 1)
                 words += [f"agent {helper} {describe(relaxed, e, failed)}" for e in more]
                 for_whom.update((e[5], failed) for e in more)
+                supplied.update((failed, e[3] | e[4]) for e in more)
             prefer = order
         else:
             prefer = [failed] + [a for a in order if a != failed]
