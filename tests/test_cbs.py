@@ -115,9 +115,21 @@ def test_shipped_worlds_where_an_agent_waits_for_another_are_solved_optimally(na
 
 
 @pytest.mark.parametrize("name", ["handover", "relay", "relay3", "unsolvable"])
-def test_a_world_that_needs_a_detour_for_another_is_not_planned_and_says_why(name):
+def test_without_errands_a_world_that_needs_a_detour_for_another_is_not_planned_and_says_why(name):
+    plan = plan_cbs(crl.load(WORLDS / f"{name}.crl"), errands=False)
+    assert not plan.solvable and "finds no way to its goal even alone" in plan.explanation
+
+
+@pytest.mark.parametrize("name", ["handover", "relay", "relay3"])
+def test_with_errands_a_world_that_needs_a_detour_for_another_is_planned(name):
     plan = plan_cbs(crl.load(WORLDS / f"{name}.crl"))
-    assert not plan.solvable and "never makes an agent detour for another" in plan.explanation
+    assert plan.solvable and plan.explanation.startswith("errands: agent ")
+    _sound(plan)
+
+
+def test_with_errands_an_unsolvable_world_stays_unsolved_and_says_why():
+    plan = plan_cbs(crl.load(WORLDS / "unsolvable.crl"))
+    assert not plan.solvable and "nor with errands of the others for it" in plan.explanation
 
 
 def test_the_prioritised_planner_hands_a_corridor_to_conflict_based_search():
@@ -188,7 +200,9 @@ def test_crl_plan_with_planner_cbs_writes_one_proof_per_agent_that_crl_check_che
     out = capsys.readouterr().out
     assert out.startswith("proof 1 of 3: valid: timed_goal(") and "proof 2 of 3: valid" in out
     assert "proof 3 of 3: valid: team of 2 agents" in out  # the proofs fit together (tests/test_team_bundle.py)
-    assert cli.main(["plan", str(WORLDS / "handover.crl"), "--planner", "cbs"]) == 1
-    assert "never makes an agent detour" in capsys.readouterr().out
+    assert cli.main(["plan", str(WORLDS / "unsolvable.crl"), "--planner", "cbs"]) == 1
+    assert "finds no way to its goal even alone" in capsys.readouterr().out
+    assert cli.main(["plan", str(WORLDS / "handover.crl"), "--planner", "cbs"]) == 0
+    assert "errands: agent 1 opens door A for agent 2" in capsys.readouterr().out
     assert cli.main(["plan", str(WORLDS / "handover.crl"), "--planner", "prioritised"]) == 0
     assert cli.main(["plan", str(WORLDS.parent / "maze.crl"), "--planner", "cbs"]) == 2

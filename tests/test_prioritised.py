@@ -83,12 +83,19 @@ def test_a_corridor_defeats_every_order_and_says_so():
     assert crl.planning.agents.plan_agents(crl.load(WORLDS / "corridor.crl")).solvable
 
 
-@pytest.mark.parametrize("name, planner", [("corridor", "cbs"), ("three", "cbs"), ("handover", "centralised"),
-                                           ("relay", "centralised"), ("relay3", "centralised")])
-def test_small_teams_no_order_plans_go_to_conflict_based_search_then_the_centralised_planner(name, planner):
+@pytest.mark.parametrize("name, planner", [("corridor", "cbs"), ("three", "cbs"), ("handover", "prioritised"),
+                                           ("relay", "prioritised"), ("relay3", "prioritised")])
+def test_small_teams_no_order_plans_go_to_errands_then_conflict_based_search(name, planner):
     plan = plan_prioritised(crl.load(WORLDS / f"{name}.crl"))
     assert plan.solvable and plan.planner == planner
-    assert ("conflict-based search instead" if planner == "cbs" else "centralised planner instead") in plan.explanation
+    assert ("conflict-based search instead" if planner == "cbs" else "planned with errands") in plan.explanation
+    _sound(plan)
+
+
+@pytest.mark.parametrize("name", ["handover", "relay", "relay3"])
+def test_without_errands_small_teams_that_need_a_helper_go_to_the_centralised_planner(name):
+    plan = plan_prioritised(crl.load(WORLDS / f"{name}.crl"), errands=False)
+    assert plan.solvable and plan.planner == "centralised" and "centralised planner instead" in plan.explanation
     _sound(plan)
 
 

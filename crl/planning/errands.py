@@ -165,8 +165,14 @@ def diagnose(relaxed: Relaxed, agent: int, starts: dict[int, Cell], claims: dict
 def _helper(relaxed: Relaxed, agent: int, bit: int, before: list, starts: dict[int, Cell], claims: dict[int, int],
             opened: int, errands: dict[int, list[Errand]], errand_bit: int) -> tuple[int, Errand] | None:
     """The helper whose relaxed way through an errand supplying `bit` to `agent` (whose way before needing it
-    is `before`) and on to its own goal is cheapest, and the errand."""
+    is `before`) and on to its own goal is cheapest (fewest assumptions, then steps), and the errand."""
     best = None
+    near: dict[Cell, int] = {}  # for a code: a cell next to the receiver's way -> the latest time it is there
+    for i, state in enumerate(before):
+        for dx, dy in MOVES.values():
+            cell = (state[0][0] + dx, state[0][1] + dy)
+            if relaxed.world.is_cell(cell) and cell in relaxed.moves:
+                near[cell] = i
     for helper in sorted(starts):
         if helper == agent:
             continue
@@ -174,28 +180,31 @@ def _helper(relaxed: Relaxed, agent: int, bit: int, before: list, starts: dict[i
         for a, keys in claims.items():
             if a != helper:
                 claimed |= keys
+        mine = errands.get(helper, [])
+        start = (starts[helper], 0, 0, 0, 0)
         if not relaxed.is_code(bit):
             if claimed & bit:
                 continue  # another agent holds the door's key
             door = next(cell for cell, b in relaxed.doors.items() if b == bit)
-            candidates = [((*door, 0, bit, 0, errand_bit), 0)]
-        else:  # a cell next to one of the receiver's cells before the code door, the latest first
-            candidates, seen = [], set()
-            for i in range(len(before) - 1, -1, -1):
-                for dx, dy in MOVES.values():
-                    near = (before[i][0][0] + dx, before[i][0][1] + dy)
-                    if relaxed.world.is_cell(near) and near not in seen and near in relaxed.moves:
-                        seen.add(near)
-                        candidates.append(((*near, i + 1, 0, bit, errand_bit), i + 1))
-        for errand, t0 in candidates:
-            mine = errands.get(helper, []) + [errand]
-            path = relaxed.search((starts[helper], 0, 0, 0, 0), _to_goal(relaxed, helper, mine), claimed, opened,
-                                  mine, assume=True, forbid=0 if relaxed.is_code(bit) else bit)
-            if path is None:
+            errand = (*door, 0, bit, 0, errand_bit)
+            path = relaxed.search(start, _to_goal(relaxed, helper, mine + [errand]), claimed, opened,
+                                  mine + [errand], assume=True, forbid=bit)
+        else:  # the nearest cell next to the receiver's way, knowing the code (or assuming it); then its goal
+            anywhere = [(*cell, 0, 0, bit, errand_bit) for cell in near]
+            there = relaxed.search(start, lambda c, m, k, e, a: e & errand_bit, claimed, opened, mine + anywhere,
+                                   assume=True)
+            if there is None:
                 continue
-            cost = (bin(path[-1][4]).count("1"), max(len(path) - 1, t0))
-            if best is None or cost < best[0]:
-                best = (cost, helper, errand)
+            cell = there[-1][0]
+            errand = (*cell, max(near[cell] + 1, len(there) - 1), 0, bit, errand_bit)
+            rest = relaxed.search(there[-1], _to_goal(relaxed, helper, mine + [errand]), claimed, opened,
+                                  mine + [errand], assume=True)
+            path = None if rest is None else there + rest[1:]
+        if path is None:
+            continue
+        cost = (bin(path[-1][4]).count("1"), len(path) - 1)
+        if best is None or cost < best[0]:
+            best = (cost, helper, errand)
     return None if best is None else (best[1], best[2])
 
 
@@ -212,13 +221,13 @@ def describe(relaxed: Relaxed, errand: Errand, receiver: int) -> str:
 def plan_errands(program, world: World, timed, order: list[int], rounds: int | None = None):
     """Prioritised planning with errands: from `order`, each time an agent finds no way, the errands that
     `diagnose` gives its helpers are added and the helpers planned before it; when it lacks nothing a
-    helper could give, it goes first among the agents it does not depend on. Up to `rounds` tries
-    (default: twice the team plus two). The result is a `TeamPlan` (solvable or not) with `errands`."""
+    helper could give, it goes first among the agents it does not depend on (if no agent has errands yet,
+    errands cannot help: it stops). Up to `rounds` tries (default: the team plus two). The result is a `TeamPlan` (solvable or not) with `errands`."""
     from crl.planning.agents import codes_of
     from crl.planning.prioritised import _plan_in_order
 
     agents = sorted(world.agents)
-    rounds = rounds if rounds is not None else 2 * len(agents) + 2
+    rounds = rounds if rounds is not None else len(agents) + 2
     codes = codes_of(program)
     errands: dict[int, list[Errand]] = {}
     helps: dict[int, set[int]] = {}  # receiver -> its helpers, planned before it
@@ -255,6 +264,8 @@ def plan_errands(program, world: World, timed, order: list[int], rounds: int | N
                 for_whom.update((e[5], failed) for e in more)
                 supplied.update((failed, e[3] | e[4]) for e in more)
             prefer = order
+        elif not errands:
+            break  # it lacks nothing a helper could give: the orders tried before are all errands could do
         else:
             prefer = [failed] + [a for a in order if a != failed]
         order = _helpers_first(prefer, helps)

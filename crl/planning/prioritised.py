@@ -210,7 +210,7 @@ def plan_prioritised(program: Program, order: list[int] | None = None, tries: in
         result.explanation += f" (tried {len(tried)} orders)"
     small = len(agents) <= min(fallback, MAX_CENTRALISED)
     if not result.solvable and failed is not None and order is None and errands:
-        helped = _with_errands(program, world, timed, result)
+        helped = _with_errands(program, world, timed, result, tries)
         states += helped.states
         if helped.solvable:
             helped.states, helped.seconds = states, time.perf_counter() - started
@@ -238,12 +238,12 @@ def plan_prioritised(program: Program, order: list[int] | None = None, tries: in
     return result
 
 
-def _with_errands(program: Program, world: World, timed: Program, failed: TeamPlan) -> TeamPlan:
-    """Prioritised planning with errands (crl/planning/errands.py) after every order failed; on failure,
-    the explanation of `failed` says so."""
+def _with_errands(program: Program, world: World, timed: Program, failed: TeamPlan, tries: int) -> TeamPlan:
+    """Prioritised planning with errands (crl/planning/errands.py), at most `tries` orders, after every order
+    failed; on failure, the explanation of `failed` says so."""
     from crl.planning.errands import plan_errands
 
-    helped = plan_errands(program, world, timed, sorted(world.agents))
+    helped = plan_errands(program, world, timed, sorted(world.agents), max(tries, 2))
     if helped.solvable:
         helped.explanation = failed.explanation + "; planned with " + helped.explanation
     else:
