@@ -203,6 +203,6 @@ def test_crl_plan_with_planner_cbs_writes_one_proof_per_agent_that_crl_check_che
     assert cli.main(["plan", str(WORLDS / "unsolvable.crl"), "--planner", "cbs"]) == 1
     assert "finds no way to its goal even alone" in capsys.readouterr().out
     assert cli.main(["plan", str(WORLDS / "handover.crl"), "--planner", "cbs"]) == 0
-    assert "errands: agent 1 opens door A for agent 2" in capsys.readouterr().out
+    assert "t=4 agent 1: wait at (4,1): errand: opens door A for agent 2" in capsys.readouterr().out
     assert cli.main(["plan", str(WORLDS / "handover.crl"), "--planner", "prioritised"]) == 0
     assert cli.main(["plan", str(WORLDS.parent / "maze.crl"), "--planner", "cbs"]) == 2

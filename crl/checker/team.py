@@ -23,8 +23,10 @@ from crl.checker.kernel import Result, check_proof
 from crl.checker.schema import AxiomNode, ProofFormatError, read
 from crl.checker.terms import Reject, render_fact
 
-RESERVED = ("me", "horizon", "busy", "crossing", "open_mask", "claimed_mask", "settle", "hear")
-"""The predicates a proof of a team is given of the other agents; every other axiom is a fact of the world."""
+RESERVED = ("me", "horizon", "busy", "crossing", "open_mask", "claimed_mask", "settle", "hear", "errand",
+            "errands_required")
+"""The predicates a proof of a team is given of the other agents, or of its own errands (which only constrain
+its own goal, so nothing here relies on them); every other axiom is a fact of the world."""
 
 
 class _Timeline:

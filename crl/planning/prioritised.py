@@ -41,6 +41,8 @@ Cell = tuple[int, int]
 TIMED_NAME = "crl/grid/timed.crl"
 RESERVATIONS = ("me", "horizon", "busy", "crossing", "open_mask", "claimed_mask", "settle", "hear")
 """The facts the planner gives each agent's search."""
+OWN = ("errand", "errands_required")
+"""The facts of an agent's own errands (crl/planning/errands.py), which speak of no other agent."""
 
 
 @functools.cache
@@ -150,7 +152,8 @@ class _Reservations:
             claimed |= bit
         return {"me": {(agent,)}, "horizon": {(horizon,)}, "busy": busy, "crossing": crossing,
                 "open_mask": open_mask, "claimed_mask": {(claimed,)},
-                "settle": {(x, y, settle.get((x, y), 0)) for x, y in self.free}, "hear": self._hear(horizon)}
+                "settle": {(x, y, settle.get((x, y), 0)) for x, y in self.free}, "hear": self._hear(horizon),
+                "errands_required": {(0,)}}  # no errands (crl/planning/errands.py gives an agent its own)
 
     def _hear(self, horizon: int) -> set:
         """hear(T, X, Y, B, S): in step T agent S stays next to (X, Y), knowing code bit B at T - 1,
@@ -218,7 +221,8 @@ def plan_prioritised(program: Program, order: list[int] | None = None, tries: in
     if not result.solvable and failed is not None and order is None and cbs:
         from crl.planning.cbs import MAX_NODES, SECONDS, SMALL_NODES, SMALL_SECONDS, plan_cbs
 
-        searched = plan_cbs(program, *((SMALL_NODES, SMALL_SECONDS) if small else (MAX_NODES, SECONDS)))
+        searched = plan_cbs(program, *((SMALL_NODES, SMALL_SECONDS) if small else (MAX_NODES, SECONDS)),
+                            errands=errands)
         states += searched.states
         if searched.solvable:
             searched.explanation = result.explanation + "; planned by conflict-based search instead: " \
@@ -438,6 +442,8 @@ def assumes_only(data: dict, given: dict[str, set], *, embeds_all: bool) -> bool
     each of its reservation axioms is among them, and the negated `busy` and `crossing` it embeds are
     exactly them. With `embeds_all` false, a proof that embeds one of the two not at all assumes nothing of it."""
     for fact in data["axioms"]:
+        if fact["pred"] in OWN:
+            continue  # the agent's own errands: they assume nothing of the others
         if fact["pred"] in given and tuple(fact["args"]) not in given[fact["pred"]]:
             return False
     return all({tuple(row) for row in data["extensions"].get(pred, [])} == given[pred]
