@@ -1,6 +1,6 @@
 """Conflict-based search for teams: a tree of constraints above per-agent searches by the engine.
 
-Owns: `plan_cbs(program, max_nodes, seconds) -> TeamPlan` and `plans_match(plan)`.
+Owns: `plan_cbs(program, max_nodes, seconds, errands=True) -> TeamPlan` and `plans_match(plan)`.
 
 How (Sharon et al., 2015): each node of the constraint tree holds, per agent, a set of
 constraints and a plan that keeps them; the node's cost is the sum of the agents' arrival
@@ -23,9 +23,10 @@ a cell before its last constraint there. The shared objects other agents act on 
 off their current plans, as for the prioritised planner: `open_mask` (doors they open and when)
 and `hear` (tells they can make). A plan that relied on another agent's door or tell which a
 replanning took away is replanned in the same node (no branching); if it then finds no way, the
-node is dropped. So CBS never makes an agent detour for another's sake (open a door, walk over
-to tell a code): those worlds (worlds/agents/handover.crl, relay.crl) stay unsolved here, and
-`plan_prioritised` hands small teams to the centralised planner.
+node is dropped. An agent that finds no way even alone, with what the others' plans give it,
+gets errands of other agents for it (crl/planning/errands.py: open a door, walk over to tell a
+code) before the tree is searched (worlds/agents/handover.crl, relay.crl); `errands=False`
+leaves them out.
 
 With no keys, doors or codes this is plain CBS, and its first answer has the least sum of costs
 (of arrival times) of any collision-free plan; with them it is sound but neither complete nor

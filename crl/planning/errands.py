@@ -222,7 +222,8 @@ def plan_errands(program, world: World, timed, order: list[int], rounds: int | N
     """Prioritised planning with errands: from `order`, each time an agent finds no way, the errands that
     `diagnose` gives its helpers are added and the helpers planned before it; when it lacks nothing a
     helper could give, it goes first among the agents it does not depend on (if no agent has errands yet,
-    errands cannot help: it stops). Up to `rounds` tries (default: the team plus two). The result is a `TeamPlan` (solvable or not) with `errands`."""
+    errands cannot help: it stops). Up to `rounds` tries (default: the team plus two). The result is a
+    `TeamPlan` (solvable or not) with `errands`."""
     from crl.planning.agents import codes_of
     from crl.planning.prioritised import _plan_in_order
 

@@ -1,8 +1,8 @@
 """Prioritised planning for larger teams: each agent searches its own time-indexed states, with
 what the agents planned before it do given as facts.
 
-Owns: `plan_prioritised(program, order=None, tries=8, fallback=3) -> TeamPlan`. Agents are
-planned one by one, each by the engine over crl/grid/timed.crl: states `at_t(T, X, Y, M, K)`,
+Owns: `plan_prioritised(program, order=None, tries=8, fallback=3, cbs=True, errands=True) -> TeamPlan`.
+Agents are planned one by one, each by the engine over crl/grid/timed.crl: states `at_t(T, X, Y, M, K)`,
 one time step per iteration, so the first `timed_goal` derived is the agent's earliest arrival
 that the agents before it leave free. What those agents do becomes facts for the next one:
 the cells they occupy at each time (`busy`; from its arrival on, an agent stays on its goal),
@@ -16,7 +16,9 @@ facts are its axioms. That the axioms are what the other agents' proofs say is c
 (`reservations_match`) and, independently, by replaying the joint plan in the team simulator.
 Prioritised planning is incomplete: an agent planned early ignores the ones after it. When an
 order fails, the agent that found no way goes first in the next order, up to `tries` orders;
-a team of at most `fallback` agents that no order plans goes to the centralised planner.
+then helpers are given errands for the agents that find no way (crl/planning/errands.py), then
+conflict-based search tries; a team of at most `fallback` agents that none plans goes to the
+centralised planner.
 
 Does not own: the per-agent relations (crl/grid/agents.crl), the simulator (crl/grid/team.py).
 """
@@ -184,8 +186,9 @@ def plan_prioritised(program: Program, order: list[int] | None = None, tries: in
     ..., n; when an order fails, the agent that found no way goes first in the next (or, if that
     order was tried, the reverse or a rotation of the last), up to `tries` orders. When no order
     plans the team and `errands`, agents are given errands for the ones that find no way
-    (crl/planning/errands.py): the result then has `errands`. When that fails too and `cbs`, conflict-based search (crl/planning/cbs.py) tries next: its
-    result has `planner == "cbs"`. A team of at most `fallback` agents (at most 4) that neither
+    (crl/planning/errands.py), at most `tries` orders: the result then has `errands`. When that fails
+    too and `cbs`, conflict-based search (crl/planning/cbs.py, with errands too) tries next: its result
+    has `planner == "cbs"`. A team of at most `fallback` agents (at most 4) that neither
     plans is planned by the centralised planner (`plan_agents`); the result then has its one
     joint proof and `planner == "centralised"`.
     """
