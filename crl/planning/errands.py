@@ -67,10 +67,49 @@ class Relaxed:
         self.goals: dict[int, set[Cell]] = {}
         for a, x, y in model.facts("agent_goal"):
             self.goals.setdefault(a, set()).add((x, y))
-        self.low = sum(bits.values())  # every key and code bit
 
     def is_code(self, bit: int) -> bool:
         return bit in self.codes
+
+    def successors(self, state: tuple, claimed: int, opened: int, errands: list[Errand], assume: bool,
+                   forbid: int) -> list[tuple]:
+        """The states one step (or one errand run, its one-step stay not counted) after `state`."""
+        cell, m, k, e, a = state
+        follow = []
+        for x, y, _, km, kc, bit in errands:
+            if (x, y) == cell and not e & bit and m & km == km and (assume or not kc & ~k) and not kc & ~k & forbid:
+                follow.append((cell, m, k | kc, e | bit, a | (kc & ~k)))
+        for cell2 in self.moves.get(cell, ()):
+            m2, k2, a2 = m, k, a
+            bit = self.doors.get(cell2)
+            if bit is not None and not (k if bit in self.codes else m | opened) & bit:
+                if not assume or bit & forbid:
+                    continue
+                a2 |= bit
+                k2, m2 = (k2 | bit, m2) if bit in self.codes else (k2, m2 | bit)
+            bit = self.keys.get(cell2)
+            if bit is not None:
+                if bit in self.codes:
+                    k2 |= bit
+                elif not claimed & bit:
+                    m2 |= bit
+            follow.append((cell2, m2, k2, e, a2))
+        return follow
+
+    def reach(self, start: tuple, claimed: int, opened: int, errands: list[Errand]) -> dict[Cell, int]:
+        """Each cell the agent can reach from `start` alone, assuming nothing, and the earliest time."""
+        when: dict[Cell, int] = {}
+        seen, frontier, t = {start}, [start], 0
+        while frontier:
+            nxt = []
+            for state in frontier:
+                when.setdefault(state[0], t)
+                for step in self.successors(state, claimed, opened, errands, False, 0):
+                    if step not in seen:
+                        seen.add(step)
+                        nxt.append(step)
+            frontier, t = nxt, t + 1
+        return when
 
     def search(self, start: tuple, stop, claimed: int, opened: int, errands: list[Errand], assume: bool,
                forbid: int = 0):
@@ -91,26 +130,7 @@ class Relaxed:
                 while parent[path[-1]] is not None:
                     path.append(parent[path[-1]])
                 return path[::-1]
-            follow = []
-            for x, y, _, km, kc, bit in errands:  # an errand run on its cell (its one-step stay not counted)
-                if (x, y) == cell and not e & bit and m & km == km and (assume or not kc & ~k) \
-                        and not kc & ~k & forbid:
-                    follow.append((cell, m, k | kc, e | bit, a | (kc & ~k)))
-            for cell2 in self.moves.get(cell, ()):
-                m2, k2, a2 = m, k, a
-                bit = self.doors.get(cell2)
-                if bit is not None and not (k if bit in self.codes else m | opened) & bit:
-                    if not assume or bit & forbid:
-                        continue
-                    a2 |= bit
-                    k2, m2 = (k2 | bit, m2) if bit in self.codes else (k2, m2 | bit)
-                bit = self.keys.get(cell2)
-                if bit is not None:
-                    if bit in self.codes:
-                        k2 |= bit
-                    elif not claimed & bit:
-                        m2 |= bit
-                follow.append((cell2, m2, k2, e, a2))
+            follow = self.successors(state, claimed, opened, errands, assume, forbid)
             for nxt in follow:
                 cost = (bin(nxt[4]).count("1"), t + 1)
                 if nxt not in best or cost < best[nxt]:
@@ -167,12 +187,17 @@ def _helper(relaxed: Relaxed, agent: int, bit: int, before: list, starts: dict[i
     """The helper whose relaxed way through an errand supplying `bit` to `agent` (whose way before needing it
     is `before`) and on to its own goal is cheapest (fewest assumptions, then steps), and the errand."""
     best = None
-    near: dict[Cell, int] = {}  # for a code: a cell next to the receiver's way -> the latest time it is there
-    for i, state in enumerate(before):
-        for dx, dy in MOVES.values():
-            cell = (state[0][0] + dx, state[0][1] + dy)
-            if relaxed.world.is_cell(cell) and cell in relaxed.moves:
-                near[cell] = i
+    near: dict[Cell, int] = {}  # for a code: a cell next to where the receiver can be -> the earliest time
+    if relaxed.is_code(bit):
+        others = 0
+        for a, keys in claims.items():
+            if a != agent:
+                others |= keys
+        for there, t in relaxed.reach(before[0], others, opened, errands.get(agent, [])).items():
+            for dx, dy in MOVES.values():
+                cell = (there[0] + dx, there[1] + dy)
+                if relaxed.world.is_cell(cell) and cell in relaxed.moves:
+                    near[cell] = min(near.get(cell, t), t)
     for helper in sorted(starts):
         if helper == agent:
             continue
