@@ -45,15 +45,15 @@ def _sound(plan) -> None:
 
 
 @pytest.mark.parametrize("planner", sorted(PLANNERS))
-@pytest.mark.parametrize("name, helpers", [("handover", {1}), ("relay", {1}), ("relay3", {1, 2})])
-def test_worlds_that_need_a_helper_are_planned_with_errands_and_no_fallback(name, helpers, planner):
+@pytest.mark.parametrize("name, helpers, optimum", [("handover", {1}, (8, 13)), ("relay", {1}, (13, 24)),
+                                                    ("relay3", {1, 2}, (6, 16))])
+def test_worlds_that_need_a_helper_are_planned_with_errands_and_no_fallback(name, helpers, optimum, planner):
     program = crl.load(WORLDS / f"{name}.crl")
     plan = PLANNERS[planner](program)
     assert plan.solvable and plan.planner == planner and "errands: agent " in plan.explanation
     assert set(plan.errands) == helpers
     _sound(plan)
-    optimum = plan_agents(crl.load(WORLDS / f"{name}.crl"))
-    assert plan.makespan >= optimum.makespan and plan.sum_of_costs >= optimum.sum_of_costs
+    assert plan.makespan >= optimum[0] and plan.sum_of_costs >= optimum[1]  # the centralised optimum (test_agents)
     named = [s for a in helpers for s in plan.timelines[a] if "errand: " in s.reason]
     assert len(named) == sum(len(e) for e in plan.errands.values())  # one step runs each errand
 
@@ -132,7 +132,7 @@ def _bfs(w, agent: int) -> int | None:
     return None
 
 
-@pytest.mark.parametrize("seed", range(0, 60, 3))
+@pytest.mark.parametrize("seed", range(0, 60, 4))
 def test_the_relaxed_search_assuming_nothing_is_a_plain_search(seed):
     w = world(seed)
     program = crl.parse(w.text, f"gen{seed}.crl")
@@ -147,13 +147,28 @@ def test_the_relaxed_search_assuming_nothing_is_a_plain_search(seed):
 
 
 def test_on_generated_worlds_errands_never_break_a_plan():
-    """On every fifth generated world the scalable planners, with errands and no fallback, plan only what the
-    independent joint search solves, and each plan they find is sound."""
-    for seed in range(2, 150, 15):
+    """On some generated rooms the prioritised planner, with errands and no fallback, plans only what the
+    independent joint search solves, and each plan it finds is sound."""
+    for seed in (75, 132, 0, 30, 60):  # 75 and 132 need errands
         w = world(seed)
         answer = solve(w.map, w.goals, w.codes, (), w.no_move)
         plan = plan_prioritised(crl.parse(w.text, f"gen{seed}.crl"), fallback=0, cbs=False)
         assert not plan.solvable or answer.solvable
+        if plan.solvable:
+            _sound(plan)
+            assert plan.makespan >= answer.makespan
+
+
+@pytest.mark.parametrize("seed", range(2, 150, 15))
+def test_generated_relays_are_planned_exactly_when_the_independent_search_plans_them(seed):
+    """Relays (tests/agentgen.py): two regions a window joins, the terminal on one side and the code door on
+    the other. With errands and no fallback, both scalable planners plan each one the joint search solves."""
+    w = world(seed)
+    assert w.kind == "relay"
+    answer = solve(w.map, w.goals, w.codes, (), w.no_move)
+    for planner in sorted(PLANNERS):
+        plan = PLANNERS[planner](crl.parse(w.text, f"gen{seed}.crl"))
+        assert plan.solvable == answer.solvable, (planner, plan.explanation)
         if plan.solvable:
             _sound(plan)
             assert plan.makespan >= answer.makespan

@@ -14,8 +14,8 @@ shortest, and given an errand, a fact of its timed search (crl/grid/timed.crl):
 - a door: `errand(X, Y, 0, D, 0, E)`, stay a step on the door's cell (X, Y) holding its key D:
   entering it opened the door for everyone;
 - a code: `errand(X, Y, T0, 0, C, E)`, stay a step ending at some T2 >= T0 on a cell (X, Y) next
-  to a cell of the receiver's relaxed way before its first code door of code C, knowing C; T0 is
-  one past the earliest time the receiver can be there. The helper can then tell the code to an
+  to a cell the receiver can reach alone without C, knowing C; T0 is one past the earliest time
+  the receiver can be there. The helper can then tell the code to an
   agent on that cell (`hear`, as for any stay of an agent that knows a code).
 
 E is a bit above every key and code bit, set in the helper's code mask by the errand, and the
