@@ -69,7 +69,7 @@ def test_without_errands_the_scalable_planners_do_not_plan_them(name, planner):
 
 @pytest.mark.parametrize("planner", sorted(PLANNERS))
 def test_six_agents_with_a_relay_and_a_handover(planner):
-    program = crl.load(WORLDS / "errands6.crl")
+    program = crl.load(WORLDS / "large" / "errands6.crl")
     with pytest.raises(UsageError, match="at most 4 agents"):
         plan_agents(program)
     plan = PLANNERS[planner](program)
