@@ -1,8 +1,8 @@
 """Prioritised planning for larger teams: each agent searches its own time-indexed states, with
 what the agents planned before it do given as facts.
 
-Owns: `plan_prioritised(program, order=None, tries=8, fallback=3) -> TeamPlan`. Agents are
-planned one by one, each by the engine over crl/grid/timed.crl: states `at_t(T, X, Y, M, K)`,
+Owns: `plan_prioritised(program, order=None, tries=8, fallback=3, cbs=True, errands=True) -> TeamPlan`.
+Agents are planned one by one, each by the engine over crl/grid/timed.crl: states `at_t(T, X, Y, M, K)`,
 one time step per iteration, so the first `timed_goal` derived is the agent's earliest arrival
 that the agents before it leave free. What those agents do becomes facts for the next one:
 the cells they occupy at each time (`busy`; from its arrival on, an agent stays on its goal),
@@ -16,7 +16,9 @@ facts are its axioms. That the axioms are what the other agents' proofs say is c
 (`reservations_match`) and, independently, by replaying the joint plan in the team simulator.
 Prioritised planning is incomplete: an agent planned early ignores the ones after it. When an
 order fails, the agent that found no way goes first in the next order, up to `tries` orders;
-a team of at most `fallback` agents that no order plans goes to the centralised planner.
+then helpers are given errands for the agents that find no way (crl/planning/errands.py), then
+conflict-based search tries; a team of at most `fallback` agents that none plans goes to the
+centralised planner.
 
 Does not own: the per-agent relations (crl/grid/agents.crl), the simulator (crl/grid/team.py).
 """
@@ -41,6 +43,8 @@ Cell = tuple[int, int]
 TIMED_NAME = "crl/grid/timed.crl"
 RESERVATIONS = ("me", "horizon", "busy", "crossing", "open_mask", "claimed_mask", "settle", "hear")
 """The facts the planner gives each agent's search."""
+OWN = ("errand", "errands_required")
+"""The facts of an agent's own errands (crl/planning/errands.py), which speak of no other agent."""
 
 
 @functools.cache
@@ -81,6 +85,7 @@ class _Reservations:
 
     def __init__(self, world: World, free: list[Cell] | None = None):
         self.world = world
+        self.code_bits = sum(world.key_bits().values())
         self.cells: dict[int, list[Cell]] = {}       # agent -> its cell at each time up to its arrival
         self.known: dict[int, list[int]] = {}        # agent -> the mask of the codes it knows at each time
         self.opened: dict[int, tuple[int, int]] = {}  # door bit -> (time, agent) first stood on by its key holder
@@ -96,7 +101,7 @@ class _Reservations:
                  heard: list[tuple[int, int, int]]) -> None:
         """Add an agent's plan as `_read` reads it off its proof."""
         self.cells[agent] = cells
-        self.known[agent] = known
+        self.known[agent] = [k & self.code_bits for k in known]  # not the bits of errands (crl/planning/errands.py)
         for t, bit, sender in heard:
             self.tells[(sender, t)] = (agent, bit)
         bits = self.world.key_bits()
@@ -149,7 +154,8 @@ class _Reservations:
             claimed |= bit
         return {"me": {(agent,)}, "horizon": {(horizon,)}, "busy": busy, "crossing": crossing,
                 "open_mask": open_mask, "claimed_mask": {(claimed,)},
-                "settle": {(x, y, settle.get((x, y), 0)) for x, y in self.free}, "hear": self._hear(horizon)}
+                "settle": {(x, y, settle.get((x, y), 0)) for x, y in self.free}, "hear": self._hear(horizon),
+                "errands_required": {(0,)}}  # no errands (crl/planning/errands.py gives an agent its own)
 
     def _hear(self, horizon: int) -> set:
         """hear(T, X, Y, B, S): in step T agent S stays next to (X, Y), knowing code bit B at T - 1,
@@ -173,14 +179,16 @@ class _Reservations:
 
 
 def plan_prioritised(program: Program, order: list[int] | None = None, tries: int = 8,
-                     fallback: int = 3, cbs: bool = True) -> TeamPlan:
+                     fallback: int = 3, cbs: bool = True, errands: bool = True) -> TeamPlan:
     """A collision-free joint plan found agent by agent; each agent's plan a checked proof.
 
     With `order`, the agents are planned in that order only. Without, first in the order 1, 2,
     ..., n; when an order fails, the agent that found no way goes first in the next (or, if that
     order was tried, the reverse or a rotation of the last), up to `tries` orders. When no order
-    plans the team and `cbs`, conflict-based search (crl/planning/cbs.py) tries next: its
-    result has `planner == "cbs"`. A team of at most `fallback` agents (at most 4) that neither
+    plans the team and `errands`, agents are given errands for the ones that find no way
+    (crl/planning/errands.py), at most `tries` orders: the result then has `errands`. When that fails
+    too and `cbs`, conflict-based search (crl/planning/cbs.py, with errands too) tries next: its result
+    has `planner == "cbs"`. A team of at most `fallback` agents (at most 4) that neither
     plans is planned by the centralised planner (`plan_agents`); the result then has its one
     joint proof and `planner == "centralised"`.
     """
@@ -207,10 +215,17 @@ def plan_prioritised(program: Program, order: list[int] | None = None, tries: in
     if not result.solvable and len(tried) > 1:
         result.explanation += f" (tried {len(tried)} orders)"
     small = len(agents) <= min(fallback, MAX_CENTRALISED)
+    if not result.solvable and failed is not None and order is None and errands:
+        helped = _with_errands(program, world, timed, result, tries)
+        states += helped.states
+        if helped.solvable:
+            helped.states, helped.seconds = states, time.perf_counter() - started
+            return helped
     if not result.solvable and failed is not None and order is None and cbs:
         from crl.planning.cbs import MAX_NODES, SECONDS, SMALL_NODES, SMALL_SECONDS, plan_cbs
 
-        searched = plan_cbs(program, *((SMALL_NODES, SMALL_SECONDS) if small else (MAX_NODES, SECONDS)))
+        searched = plan_cbs(program, *((SMALL_NODES, SMALL_SECONDS) if small else (MAX_NODES, SECONDS)),
+                            errands=errands)
         states += searched.states
         if searched.solvable:
             searched.explanation = result.explanation + "; planned by conflict-based search instead: " \
@@ -233,20 +248,43 @@ def plan_prioritised(program: Program, order: list[int] | None = None, tries: in
     return certify_unsolvable(program, result)
 
 
-def _plan_in_order(program: Program, world: World, timed: Program, order: list[int]) -> tuple[TeamPlan, int | None]:
-    """The plan in `order`, or no plan and the agent that found no way (None if no order can help)."""
+def _with_errands(program: Program, world: World, timed: Program, failed: TeamPlan, tries: int) -> TeamPlan:
+    """Prioritised planning with errands (crl/planning/errands.py), at most `tries` orders, after every order
+    failed; on failure, the explanation of `failed` says so."""
+    from crl.planning.errands import plan_errands
+
+    helped = plan_errands(program, world, timed, sorted(world.agents), max(tries, 2))
+    if helped.solvable:
+        helped.explanation = failed.explanation + "; planned with " + helped.explanation
+    else:
+        failed.explanation += "; with errands: " + helped.explanation
+    return helped
+
+
+def _plan_in_order(program: Program, world: World, timed: Program, order: list[int], errands: dict | None = None,
+                   seen: dict | None = None) -> tuple[TeamPlan, int | None]:
+    """The plan in `order`, or no plan and the agent that found no way (None if no order can help). With
+    `errands` (agent -> its errands, crl/planning/errands.py), each agent's search runs its errands; into
+    `seen`, the plans read so far (`reads`, agent -> `_read` of its proof) and the last search's model."""
+    from crl.planning.errands import errand_facts
+
     codes = codes_of(program)
+    reads: dict[int, tuple] = {}
+    if seen is not None:
+        seen["reads"] = reads
     plans = _Reservations(world)
     proofs: dict[int, Proof] = {}
     states = 0
     model = None
     for agent in order:
         for horizon in dict.fromkeys((plans.short_horizon(), plans.horizon())):
-            given = plans.facts(agent, horizon)
+            given = plans.facts(agent, horizon) | errand_facts((errands or {}).get(agent, ()))
             searched = timed.with_facts({pred: (rows, timed.facts.get(pred, set())) for pred, rows in given.items()})
             model = evaluate(searched, goals=["timed_goal"], stop_when="timed_goal")
             states += model.count("at_t")
             goals = model.facts("timed_goal")
+            if seen is not None:
+                seen["model"] = model
             if goals or not any(row[0] == horizon for row in model.facts("at_t")):
                 break  # found, or no state reached the horizon: a longer one finds nothing either
         if not goals and not any(row[0] == agent for row in model.facts("agent_goal")):
@@ -262,7 +300,8 @@ def _plan_in_order(program: Program, world: World, timed: Program, order: list[i
             return result, agent
         proof = kept(extract(model, "timed_goal", min(goals)))
         proofs[agent] = proof
-        plans.add(agent, proof)
+        reads[agent] = _read(proof)
+        plans.add_read(agent, *reads[agent])
     result = _team_plan(world, plans, proofs, order, codes)
     result.states = states
     hooks = with_hooks(world, model)
@@ -409,6 +448,8 @@ def assumes_only(data: dict, given: dict[str, set], *, embeds_all: bool) -> bool
     each of its reservation axioms is among them, and the negated `busy` and `crossing` it embeds are
     exactly them. With `embeds_all` false, a proof that embeds one of the two not at all assumes nothing of it."""
     for fact in data["axioms"]:
+        if fact["pred"] in OWN:
+            continue  # the agent's own errands: they assume nothing of the others
         if fact["pred"] in given and tuple(fact["args"]) not in given[fact["pred"]]:
             return False
     return all({tuple(row) for row in data["extensions"].get(pred, [])} == given[pred]
