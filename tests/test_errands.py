@@ -172,3 +172,21 @@ def test_generated_relays_are_planned_exactly_when_the_independent_search_plans_
         if plan.solvable:
             _sound(plan)
             assert plan.makespan >= answer.makespan
+
+
+@pytest.mark.parametrize("bit, reaches", [(1, False), (3, False), (0, False)])
+def test_an_errand_fact_can_never_give_a_code(bit, reaches):
+    """A proof states its own errand facts, so the rules must not let one set a key or code bit: an
+    errand on agent 2's start whose bit is code c's (1), overlaps it (3) or is no bit (0) never takes
+    agent 2 through code door C; without the guard in crl/grid/timed.crl bit 1 would."""
+    text = (WORLDS / "relay.crl").read_text()
+    assert crl.parse(text, "relay.crl").world.key_bits() == {"c": 1}
+    given = "me(2). horizon(20). claimed_mask(0). settle(8, 4, 0). errands_required(0).\n"
+    given += "".join(f"open_mask({t}, 0).\n" for t in range(21))
+    program = crl.parse(text + given + f"errand(1, 4, 0, 0, 0, {bit}).\n", "relay.crl")
+    model = evaluate(timed_program(program))
+    assert bool(model.relation("timed_goal").facts) is reaches
+    # The same search with a true errand bit (above every key and code bit) runs the errand.
+    program = crl.parse(text + given + "errand(1, 4, 0, 0, 0, 2).\n", "relay.crl")
+    states = evaluate(timed_program(program)).relation("at_t").facts
+    assert any(k == 2 for (_, x, y, _, k) in states if (x, y) == (1, 4))

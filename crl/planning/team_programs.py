@@ -7,7 +7,7 @@ centralised planner's joint plan (`team_goal`) and one agent's plan in a team bu
 the world's program with crl/grid/agents.crl and crl/grid/timed.crl, and the reservation facts the
 proof states); and one kind of certificate, the relaxation's that the world is unsolvable
 (`team_possible` not derivable, crl/planning/team_relaxed.py). The reservation facts (`me`,
-`busy`, ...) are the one part taken from the proof: what they say of the other agents is checked
+`busy`, ...) and the agent's own errand facts (`errand`, `errands_required`) are the one part taken from the proof: what they say of the other agents is checked
 by the team check (crl/checker/team.py), against the other agents' proofs.
 
 Does not own: the comparison itself (`crl.proof.compare_program`), nor the checker.
@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 
 from crl.planning.agents import checked_program as joint_program
-from crl.planning.prioritised import RESERVATIONS, timed_program
+from crl.planning.prioritised import OWN, RESERVATIONS, timed_program
 from crl.planning.team_relaxed import GOAL, relaxed_program
 from crl.program import Program
 
@@ -29,7 +29,7 @@ def checked_program(program: Program, data) -> Program:
     data = data if isinstance(data, dict) else json.loads(data)
     if data["goal"]["pred"] != "timed_goal":
         return joint_program(program, data)
-    given: dict[str, set] = {pred: set() for pred in RESERVATIONS}
+    given: dict[str, set] = {pred: set() for pred in RESERVATIONS + OWN}
     for fact in data["axioms"]:
         if fact["pred"] in given:
             given[fact["pred"]].add(tuple(fact["args"]))
