@@ -818,6 +818,14 @@ TEAM_PLANNERS = ("central", "prioritised", "cbs")
 then the centralised planner for at most 3 agents), conflict-based search alone (docs/agents.md)."""
 
 
+def team_planner(program: Program) -> str:
+    """The planner `crl plan` uses for a world with agents when none is asked for: the centralised one
+    (optimal) for a team it takes, at most `MAX_CENTRALISED` agents, else the prioritised one."""
+    from crl.planning.agents import MAX_CENTRALISED
+
+    return "central" if len(program.world.agents) <= MAX_CENTRALISED else "prioritised"
+
+
 def plan_agents(program: Program, planner: str = "central"):
     """The joint plan of a world with agents (digits 1-9 in its map): with `planner="central"` least makespan,
     then least sum of costs, every step justified by its proof; "prioritised" or "cbs" the scalable planners,

@@ -122,12 +122,13 @@ def cmd_plan(args) -> int:
     if api.has_agents(program) and (args.via is not None or svg):
         raise UsageError("--via and --svg are for a world with one agent",
                          hint="a world with agents takes --format, --map, -o and --certify")
-    if args.planner != "central" and (not api.has_agents(program) or coq):
+    planner = args.planner or (api.team_planner(program) if api.has_agents(program) else None)
+    if planner not in (None, "central") and (not api.has_agents(program) or coq):
         raise UsageError("--planner is for a world with agents, and --coq only with the centralised planner",
                          hint="the prioritised planner and conflict-based search give one proof per agent")
     with api.elapsed(sys.stderr, "planning"):
         if api.has_agents(program):
-            result = shown = api.plan_agents(program, args.planner)
+            result = shown = api.plan_agents(program, planner)
         elif args.via is not None:
             via = api.plan_via(program, args.via)
             result, shown = via.plan, via
@@ -347,9 +348,10 @@ def build_parser() -> argparse.ArgumentParser:
                                       "with an explanation if no goal is reachable.")
     plan.add_argument("files", nargs="+", metavar="WORLD.crl")
     plan.add_argument("--format", choices=["text", "json"], default="text")
-    plan.add_argument("--planner", choices=api.TEAM_PLANNERS, default="central",
-                      help="a world with agents: the centralised optimal planner (default), the prioritised one "
-                      "(then conflict-based search) or conflict-based search alone (docs/agents.md)")
+    plan.add_argument("--planner", choices=api.TEAM_PLANNERS, default=None,
+                      help="a world with agents: the centralised optimal planner (the default for at most 4 "
+                      "agents), the prioritised one (then conflict-based search; the default for more) or "
+                      "conflict-based search alone (docs/agents.md)")
     plan.add_argument("-o", "--output", metavar="proof.json", help="write the plan's proof here")
     plan.add_argument("--svg", metavar="FILE.svg", help="draw the map and the plan as SVG")
     plan.add_argument("--via", metavar="SUBGOALS", help="plan through ordered subgoals, e.g. "

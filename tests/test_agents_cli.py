@@ -53,3 +53,15 @@ def test_a_team_proof_checks_against_its_world_and_no_other(capsys, tmp_path):
     assert capsys.readouterr().out.startswith("valid: team_goal(24)")
     assert cli.main(["check", str(proof), "--program", str(WORLDS / "corridor.crl")]) == 1
     assert "is not a fact of the given program" in capsys.readouterr().out
+
+
+def test_a_team_too_big_for_the_centralised_planner_gets_the_prioritised_one(capsys, tmp_path):
+    """Without --planner, six agents go to the prioritised planner (the centralised one takes at
+    most 4, and says so when asked for by name); its team bundle checks against the world."""
+    world, proof = WORLDS / "large" / "errands6.crl", tmp_path / "team.json"
+    assert cli.main(["plan", str(world), "--format", "json", "-o", str(proof)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["planner"] == "prioritised" and data["collisions"] == 0
+    assert cli.main(["check", str(proof), "--program", str(world)]) == 0
+    assert cli.main(["plan", str(world), "--planner", "central"]) == 2
+    assert "at most 4 agents" in capsys.readouterr().err

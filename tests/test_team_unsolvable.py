@@ -130,7 +130,7 @@ def test_on_a_crowd_a_planned_team_is_possible_and_one_with_a_walled_goal_is_cer
 
 
 @pytest.mark.parametrize("name,planners,stuck", [("unsolvable", ("central", "prioritised", "cbs"), 2),
-                                                 ("unsolvable6", ("prioritised", "cbs"), 6)])
+                                                 ("large/unsolvable6", ("prioritised", "cbs"), 6)])
 def test_the_shipped_unsolvable_worlds_are_certified_by_every_planner(name, planners, stuck, tmp_path, capsys):
     path = WORLDS / f"{name}.crl"
     for planner in planners:

@@ -547,7 +547,7 @@ def describe(result: TeamPlan) -> str:
 
 
 def to_json(result: TeamPlan) -> dict:
-    data: dict = {"solvable": result.solvable, "agents": len(result.world.agents)}
+    data: dict = {"solvable": result.solvable, "agents": len(result.world.agents), "planner": result.planner}
     if not result.solvable:
         data["explanation"] = result.explanation
         if result.certificate is not None:
