@@ -318,14 +318,11 @@ class Answers:
 
     def write(self, out, format: str = "text", *, count: bool = False) -> None:
         """Print to the stream `out` as text, json or csv; `count`: how many answers and facts, not them."""
-        from crl.engine.model import sorted_rows
-
         writers = {"text": _answers_text, "json": _answers_json, "csv": _answers_csv}
         if format not in writers:
             raise UsageError(f"no format {format!r}; the formats are {', '.join(writers)}")
         model = self.model
-        rows = {p: len(model.relation(p)) if count else sorted_rows(model.relation(p).facts)
-                for p in self.relations or ()}
+        rows = {p: model.count(p) if count else model.sorted_facts(p) for p in self.relations or ()}
         writers[format](self, rows, out, count)
 
 
@@ -371,21 +368,25 @@ def _answers_text(answers: Answers, rows: dict, out, count: bool) -> None:
         _write_facts(out, p, facts, fmt)
 
 
-def _write_facts(out, pred: str, rows: list[tuple], fmt) -> None:
-    """`pred(a,1).` lines, fast: when every value prints as itself (integers, bare symbols), one
-    %-template per relation formats each row in C; otherwise each value goes through `fmt`."""
-    if not rows:
-        return
-    if not rows[0]:
-        out.write(f"{pred}.\n")
-        return
-    plain = all(type(v) is int or fmt(v) == v for v in {v for row in rows for v in row})
-    if plain:
-        template = pred + "(" + ",".join(["%s"] * len(rows[0])) + ").\n"
-        for start in range(0, len(rows), 65536):
-            out.write("".join([template % row for row in rows[start:start + 65536]]))
-    else:
-        out.writelines(f"{pred}({','.join(map(fmt, row))}).\n" for row in rows)
+def _write_facts(out, pred: str, rows, fmt) -> None:
+    """`pred(a,1).` lines, fast: when every value of a chunk of rows prints as itself (integers, bare
+    symbols), one %-template formats each row in C; otherwise each value goes through `fmt`. `rows` is
+    any sized iterable in order (a list, or a relation read from DuckDB in chunks)."""
+    from itertools import islice
+
+    rows = iter(rows)
+    while True:
+        chunk = list(islice(rows, 65536))
+        if not chunk:
+            return
+        if not chunk[0]:
+            out.write(f"{pred}.\n")
+            return
+        if all(type(v) is int or fmt(v) == v for v in {v for row in chunk for v in row}):
+            template = pred + "(" + ",".join(["%s"] * len(chunk[0])) + ").\n"
+            out.write("".join([template % row for row in chunk]))
+        else:
+            out.writelines(f"{pred}({','.join(map(fmt, row))}).\n" for row in chunk)
 
 
 def _answers_json(answers: Answers, rows: dict, out, count: bool) -> None:

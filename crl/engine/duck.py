@@ -38,11 +38,14 @@ from crl.engine.evaluate import evaluate as evaluate_python
 from crl.engine.model import Model
 from crl.errors import UsageError
 from crl.program import Program
+from crl.program.query import check_atom, matching
 from crl.syntax import nodes as n
 
 ENGINES = ("auto", "python", "duckdb")
 AUTO_INPUT = 200_000
 AUTO_DELTA = 20_000
+INDEX_ROWS = 10_000      # a table looked up by key gets an index past this many rows
+STREAM_ROWS = 65_536     # facts fetched from DuckDB at a time
 AUTO_RULE = (f"python, to duckdb when an iteration derives >= {AUTO_DELTA:,} facts (big and shallow; deep strata "
              f"stay); without proofs a linear stratum reading >= {AUTO_INPUT:,} facts starts on duckdb as one "
              f"recursive CTE")
@@ -157,7 +160,7 @@ class _Evaluation:
             start, why = choose(self.program, layer, self.schema, self.engine, self.stop_when)
             may_move = start == "auto"
             if start == "auto":
-                read = sum(len(self.relations[p]) for p in _reads(layer))
+                read = sum(self._size(p) for p in _reads(layer))
                 cte = not self.proofs and read >= AUTO_INPUT and \
                     layer_sql(self.program, layer, self.schema, False, self.scope).recursive is not None
                 start = "duckdb" if cte else "python"
@@ -178,9 +181,13 @@ class _Evaluation:
         model.history = {}
         model.engines = self.engines
         model.store = self.store
-        if self.store is not None and not self.proofs:
+        if self.store is not None and not self.proofs and not self.store.kept:
             self.store.close()
+            model.store = None
         return model
+
+    def _size(self, pred: str) -> int:
+        return self.store.count(pred) if self.store is not None and pred in self.store.kept else len(self.relations[pred])
 
     def _layer(self, layer, mine, start: str, why: str, may_move: bool):
         """Evaluate one stratum; returns ((engine, reason), iterations, complete)."""
@@ -191,6 +198,9 @@ class _Evaluation:
                 return ("duckdb", why + self.store.how), total, True
             except _Fallback as fault:
                 why = f"{why}; DuckDB raised ({fault}), so evaluated in Python"
+        if self.store is not None:  # Python reads the facts of lower strata in its relations
+            for pred in sorted(_reads(layer) & self.store.kept):
+                self.store.materialize(pred)
         once, per_delta = compile_layer(self.program, layer, self.relations, self.proofs, self.scope)
         growing = _growing(layer.rules, names)
         for compiled in once:
@@ -243,6 +253,11 @@ class _Store:
         self.loaded: set[str] = set()
         self.derived: dict[str, dict] = {}     # pred -> {rule id: substitution kinds}, for DuckDB-derived tables
         self.indexed: set[str] = set()
+        # the predicates of strata that ended here whose facts are in DuckDB only (their Python relations hold
+        # what Python derived before the stratum moved, if anything); `materialize` moves them to Python
+        self.kept: set[str] = set()
+        self.proofs: dict[str, bool] = {}  # pred -> whether its table has provenance columns
+        self._ranked = -1  # how many symbols `sym_rank` ranks
         self.rules: dict[int, object] = {}
         self.how = ""   # how the last stratum ran, for its reason: the driven loop (""), or the recursive CTE
 
@@ -361,21 +376,142 @@ class _Store:
         return iteration + 1
 
     def _finish(self, plan: LayerSQL, preds: list[str], proofs: bool) -> None:
-        """Move the facts DuckDB derived into the Python relations, in bulk; provenance stays here."""
+        """End a stratum: its facts stay in DuckDB (`kept`) until something needs them in Python."""
         for pred in preds:
-            table = self.schema.table(pred)
-            self.con.execute(f"DROP TABLE IF EXISTS {table}_d")
-            derived = " WHERE rule IS NOT NULL" if proofs else ""  # without proofs, Python's facts are rewritten as they were
-            rows = self.fetch(pred, f"SELECT {', '.join(self.columns(pred))} FROM {table}{derived}")
-            rel = self.relations[pred]
-            rel.facts.update(dict.fromkeys(rows, DEFERRED if proofs else None))
-            rel.delta = {}
-            for positions in list(rel.indexes):  # every index holds exactly `facts`: rebuild the ones there
-                del rel.indexes[positions]
-                rel.index(positions)
+            self.con.execute(f"DROP TABLE IF EXISTS {self.schema.table(pred)}_d")
+            self.relations[pred].delta = {}
             self.loaded.add(pred)
             self.derived[pred] = plan.subst[pred]
+            self.kept.add(pred)
+            self.proofs[pred] = proofs
         self.rules.update({clause.id: clause for clause in plan.clauses})
+
+    def materialize(self, pred: str) -> None:
+        """Move the facts DuckDB derived for `pred` into its Python relation, in bulk; provenance stays here.
+
+        With proofs, the facts Python held before the stratum moved to DuckDB keep their provenance (rule
+        NULL in the table); without, every fact is rewritten with provenance None, as it was."""
+        if pred not in self.kept:
+            return
+        self.kept.discard(pred)
+        proofs = self.proofs[pred]
+        table = self.schema.table(pred)
+        derived = " WHERE rule IS NOT NULL" if proofs else ""
+        rows = self.fetch(pred, f"SELECT {', '.join(self.columns(pred))} FROM {table}{derived}")
+        rel = self.relations[pred]
+        rel.facts.update(dict.fromkeys(rows, DEFERRED if proofs else None))
+        for positions in list(rel.indexes):  # every index holds exactly `facts`: rebuild the ones there
+            del rel.indexes[positions]
+            rel.index(positions)
+
+    def count(self, pred: str) -> int:
+        return self.con.execute(f"SELECT count(*) FROM {self.schema.table(pred)}").fetchone()[0]
+
+    def key(self, pred: str, args: tuple) -> list[int] | None:
+        """The encoded columns of a fact, or None when no fact of `pred` can have these values."""
+        kinds = self.schema.kinds[pred]
+        if len(args) != len(kinds):
+            return None
+        out = [self.value(v, kind) for v, kind in zip(args, kinds)]
+        return None if None in out else out
+
+    def value(self, value, kind: str) -> int | None:
+        """A value as a column of `kind` holds it, or None when no value of that column can equal it.
+
+        Unlike `Schema.encode` this never interns: a symbol DuckDB has never seen is in no table."""
+        if type(value) is str:
+            return self.schema.symbols.get(value) if kind in (sql.SYM, sql.MIXED) else None
+        if type(value) is int and (kind == sql.INT and sql.INT64[0] <= value <= sql.INT64[1]
+                                   or kind == sql.MIXED and sql.INT64[0] <= value < sql.SYM_BASE):
+            return value
+        return None
+
+    @staticmethod
+    def _where(positions, prefix: str = "") -> str:
+        return " AND ".join(f"{prefix}c{p} = ?" for p in sorted(positions)) or "TRUE"
+
+    def lookup(self, pred: str, args: tuple) -> tuple | None:
+        """The row of a fact (`(rule, v0, ..)` with proofs, else `(1,)`), or None when `pred` lacks it."""
+        key = self.key(pred, args)
+        if key is None:
+            return None
+        self._index(pred)
+        shown = ", ".join(["rule"] + [f"v{i}" for i in range(self._width(pred))]) if self.proofs[pred] else "1"
+        return self.con.execute(f"SELECT {shown} FROM {self.schema.table(pred)} WHERE {self._where(range(len(key)))} "
+                                f"LIMIT 1", key).fetchone()
+
+    def _width(self, pred: str) -> int:
+        return max((len(s) for s in self.derived[pred].values()), default=0)
+
+    def _index(self, pred: str) -> None:
+        """An index on the fact columns of a big table, built the first time a fact of it is looked up."""
+        if pred not in self.indexed and self.count(pred) > INDEX_ROWS:
+            table = self.schema.table(pred)
+            self.con.execute(f"CREATE INDEX {table}_key ON {table} ({', '.join(self.columns(pred))})")
+        self.indexed.add(pred)
+
+    def stream(self, pred: str, known: dict[int, object] | None = None, *, ordered: bool = False):
+        """The facts of `pred` in DuckDB (those with the values `known` at their positions), decoded, in
+        chunks from a cursor of their own; `ordered`: in crl's order (`sorted_rows`: integers before
+        symbols, each in natural order)."""
+        kinds = self.schema.kinds[pred]
+        table = self.schema.table(pred)
+        cols = self.columns(pred)
+        params = []
+        for p, value in sorted((known or {}).items()):
+            key = self.value(value, kinds[p])
+            if key is None:
+                return
+            params.append(key)
+        where = self._where(known or {}, "t.")
+        cursor = self.con.cursor()
+        try:
+            if ordered and kinds:
+                self._ranks(cursor)
+                joins, keys = [], []
+                for p, kind in enumerate(kinds):
+                    if kind in (sql.SYM, sql.MIXED):
+                        joins.append(f"LEFT JOIN sym_rank AS s{p} ON s{p}.n = t.c{p}")
+                        keys.append(f"CASE WHEN t.c{p} >= {sql.SYM_BASE} THEN {sql.SYM_BASE} + s{p}.r ELSE t.c{p} END")
+                    else:
+                        keys.append(f"t.c{p}")
+                cursor.execute(f"SELECT {', '.join(f't.{c}' for c in cols)} FROM {table} AS t {' '.join(joins)} "
+                               f"WHERE {where} ORDER BY {', '.join(keys)}", params)
+            else:
+                cursor.execute(f"SELECT {', '.join(f't.{c}' for c in cols)} FROM {table} AS t WHERE {where}", params)
+            names, base = self.schema.names, sql.SYM_BASE
+            decode = [p for p, kind in enumerate(kinds) if kind in (sql.SYM, sql.MIXED)]
+            while True:
+                chunk = cursor.fetchmany(STREAM_ROWS)
+                if not chunk:
+                    break
+                if not kinds:
+                    yield from [()] * len(chunk)
+                elif not decode:
+                    yield from chunk
+                else:
+                    for row in chunk:
+                        row = list(row)
+                        for p in decode:
+                            if row[p] >= base:
+                                row[p] = names[row[p] - base]
+                        yield tuple(row)
+        finally:
+            cursor.close()
+
+    def _ranks(self, cursor) -> None:
+        """A table `sym_rank(n, r)`: each interned symbol's number and its place in Python's string order."""
+        names = self.schema.names
+        if self._ranked == len(names):
+            return
+        import numpy as np
+
+        order = sorted(range(len(names)), key=names.__getitem__)
+        ranks = np.empty(len(names), dtype=np.int64)
+        ranks[order] = np.arange(len(names), dtype=np.int64)
+        data = {"n": np.arange(len(names), dtype=np.int64) + sql.SYM_BASE, "r": ranks}  # noqa: F841
+        cursor.execute("CREATE OR REPLACE TABLE sym_rank AS SELECT * FROM data")
+        self._ranked = len(names)
 
     def fetch(self, pred: str, query: str) -> list[tuple]:
         result = self.con.execute(query).fetchnumpy()
@@ -394,21 +530,14 @@ class _Store:
         return list(zip(*columns))
 
     def provenance(self, pred: str, args: tuple):
-        """`(rule id, premise, ...)` of a fact DuckDB derived, read off its row."""
-        table = self.schema.table(pred)
-        kinds = self.schema.kinds[pred]
-        if pred not in self.indexed and len(self.relations[pred]) > 10_000:
-            self.con.execute(f"CREATE INDEX {table}_key ON {table} ({', '.join(self.columns(pred))})")
-            self.indexed.add(pred)
-        params = [self.schema.encode(v, k) for v, k in zip(args, kinds)]
-        where = " AND ".join(f"c{p} = ?" for p in range(len(kinds))) or "TRUE"
-        width = max((len(s) for s in self.derived[pred].values()), default=0)
-        row = self.con.execute(f"SELECT rule, {', '.join(['rank'] + [f'v{i}' for i in range(width)])} FROM {table} "
-                               f"WHERE {where} AND rule IS NOT NULL LIMIT 1", params).fetchone()
+        """`(rule id, premise, ...)` of a fact DuckDB derived, read off its row; KeyError if there is none."""
+        row = self.lookup(pred, args)
+        if row is None or row[0] is None:
+            raise KeyError((pred, args))
         rule = row[0]
         clause = self.rules[rule]
         subst = {name: self.schema.decode(v, kind)
-                 for (name, kind), v in zip(self.derived[pred][rule], row[2:])}
+                 for (name, kind), v in zip(self.derived[pred][rule], row[1:])}
         premises = [tuple(a.value if isinstance(a, n.Const) else subst[a.name] for a in atom.args)
                     for atom in clause.positives]
         return (rule, *premises)
@@ -522,23 +651,94 @@ def layer_sql(program, layer, schema, proofs, scope) -> LayerSQL:
     return LayerSQL(program, layer, schema, proofs, scope)
 
 
+class _Kept:
+    """What a model of this engine adds to its model type: the relations of strata whose facts stayed in
+    DuckDB (`store.kept`) are read there, each answer as the Python relation would give it: how many facts,
+    whether one holds, its provenance, the facts a goal matches, every fact (in chunks, in crl's order for
+    printing). Anything else (`relation(pred)`, a query over it) first moves the relation into Python, in
+    bulk; then the model type reads it as usual. DEFERRED provenance is resolved from DuckDB on demand."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.store: _Store | None = None
+        self._fetched: dict[tuple, tuple] = {}  # (pred, args) -> provenance read from a table kept in DuckDB
+
+    def _in_duckdb(self, pred: str) -> bool:
+        return self.store is not None and pred in self.store.kept
+
+    def relation(self, pred: str):
+        if self._in_duckdb(pred):
+            self.store.materialize(pred)
+        return super().relation(pred)
+
+    def facts(self, pred: str) -> set[tuple]:
+        return set(self.store.stream(pred)) if self._in_duckdb(pred) else super().facts(pred)
+
+    def count(self, pred: str) -> int:
+        return self.store.count(pred) if self._in_duckdb(pred) else super().count(pred)
+
+    def relations(self) -> dict[str, set[tuple]]:
+        return {pred: self.facts(pred) for pred in self._relations}
+
+    def sorted_facts(self, pred: str):
+        return _Sorted(self.store, pred) if self._in_duckdb(pred) else super().sorted_facts(pred)
+
+    def contains(self, pred: str, args) -> bool:
+        if isinstance(args, (tuple, list)) and self._in_duckdb(pred):
+            args = tuple(args)
+            return args in self._relations[pred].facts or self.store.lookup(pred, args) is not None
+        return super().contains(pred, args)
+
+    def provenance(self, pred: str, args):
+        args = tuple(args)
+        if self._in_duckdb(pred) and args not in self._relations[pred].facts:
+            found = self._fetched.get((pred, args))
+            if found is None:
+                found = self._fetched[(pred, args)] = self.store.provenance(pred, args)
+            return found
+        prov = super().provenance(pred, args)
+        if prov is DEFERRED:
+            prov = self.store.provenance(pred, args)
+            self._relations[pred].facts[args] = prov
+        return prov
+
+    def matching(self, atom) -> list[tuple]:
+        if not self._in_duckdb(atom.pred):
+            return super().matching(atom)
+        check_atom(self.program, atom, "goal")
+        # DuckDB selects by the goal's constants; crl's matching decides on what it returns
+        known = {p: t.value for p, t in enumerate(atom.args) if isinstance(t, n.Const)}
+        return matching(self.program, atom, list(self.store.stream(atom.pred, known)))
+
+    def _answer_rows(self, q):
+        for atom in q.atoms():
+            if self._in_duckdb(atom.pred):
+                self.store.materialize(atom.pred)
+        return super()._answer_rows(q)
+
+
+class _Sorted:
+    """The facts of a relation kept in DuckDB in crl's order, as a sized iterable read in chunks."""
+
+    def __init__(self, store: _Store, pred: str):
+        self.store, self.pred = store, pred
+
+    def __len__(self) -> int:
+        return self.store.count(self.pred)
+
+    def __iter__(self):
+        return self.store.stream(self.pred, ordered=True)
+
+
 _RESOLVING: dict[type, type] = {}
 
 
 def _resolving(model_type: type[Model]) -> type[Model]:
-    """`model_type` with `provenance` resolving DEFERRED provenance from DuckDB (one class per model type)."""
+    """`model_type` reading kept relations from DuckDB and resolving DEFERRED provenance (one class per type)."""
     cls = _RESOLVING.get(model_type)
     if cls is None:
-        def provenance(self, pred, args):
-            args = tuple(args)
-            prov = model_type.provenance(self, pred, args)
-            if prov is DEFERRED:
-                prov = self.store.provenance(pred, args)
-                self.relation(pred).facts[args] = prov
-            return prov
-        cls = _RESOLVING[model_type] = type(model_type.__name__, (model_type,),
-                                             {"provenance": provenance, "__module__": model_type.__module__,
-                                              "__doc__": model_type.__doc__})
+        cls = _RESOLVING[model_type] = type(model_type.__name__, (_Kept, model_type),
+                                             {"__module__": model_type.__module__, "__doc__": model_type.__doc__})
     return cls
 
 

@@ -43,6 +43,11 @@ class Model:
         rel = self._relations.get(pred)
         return len(rel.facts) if rel is not None else 0
 
+    def sorted_facts(self, pred: str):
+        """The tuples of `pred` in crl's order (`sorted_rows`), as a sized iterable: what `crl run` prints."""
+        rel = self.relation(pred)
+        return sorted_rows(rel.facts) if rel is not None else []
+
     def relations(self) -> dict[str, set[tuple]]:
         """Every relation of the program, input ones included, by predicate name."""
         return {pred: set(rel.facts) for pred, rel in self._relations.items()}
