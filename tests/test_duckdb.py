@@ -312,3 +312,112 @@ def test_auto_keeps_deep_strata_in_python_and_takes_linear_ones_without_proofs(m
     flat = crl.evaluate(chain, engine="auto", proofs=False)
     assert flat.engines[0][1] == "duckdb" and "recursive CTE" in flat.engines[0][2]
     assert flat.facts("p") == deep.facts("p") == _closure((i, i + 1) for i in range(100))
+
+
+# A stratum's facts stay in DuckDB when it ends (`model.store.kept`): the model counts, looks up, streams, matches
+# goals and extracts proofs from there, and moves a relation into Python only for what it cannot answer there.
+def _answers(program, engine: str, proofs: bool):
+    from crl import api
+
+    return api.answer(program, every=True, proofs=proofs, engine=engine)
+
+
+def _printed(answers, format: str, count: bool) -> str:
+    import io
+
+    out = io.StringIO()
+    answers.write(out, format, count=count)
+    return out.getvalue()
+
+
+def _values(model, pred) -> list:
+    """Values to look up: every value of the relation's facts, a symbol and an integer that spell alike."""
+    return sorted({v for row in model.facts(pred) for v in row} | {1, "1", "zz"}, key=repr)
+
+
+def assert_kept_like_python(program, proofs: bool) -> int:
+    """The DuckDB model answers every question of a model as the Python one; returns how many relations it
+    kept in DuckDB."""
+    import itertools
+
+    try:
+        python = _answers(program, "python", proofs)
+    except crl.CrlError as exc:
+        assert outcome(program, "duckdb", proofs) == exc.code
+        return 0
+    expected, answers = python, _answers(program, "duckdb", proofs)
+    python, model = python.model, answers.model
+    kept = len(model.store.kept) if model.store is not None else 0
+    for pred, (arity, _) in sorted(program.arities.items()):
+        assert model.count(pred) == python.count(pred), pred
+        assert list(model.sorted_facts(pred)) == list(python.sorted_facts(pred)), pred
+        assert model.facts(pred) == python.facts(pred), pred
+        values = _values(python, pred)
+        for args in itertools.islice(itertools.product(values, repeat=arity), 30):
+            assert model.contains(pred, args) == python.contains(pred, args), (pred, args)
+        for value in values[:6] if arity else ():  # a goal: a constant, then one variable repeated
+            goal = crl.parse_query(format_fact(pred, (value,))[:-1] + ", X" * (arity - 1) + ")").body[0]
+            assert model.matching(goal) == python.matching(goal), (pred, value)
+    for format in ("text", "json", "csv"):  # what `crl run` prints; the DuckDB side streams kept relations
+        for count in (True, False):
+            assert _printed(answers, format, count) == _printed(expected, format, count), (format, count)
+    if proofs:
+        for pred in sorted(program.derived()):
+            for args in sorted(model.facts(pred), key=repr)[:5]:
+                fact = format_fact(pred, args)
+                proof = model.proof(fact)
+                assert crl.check(proof.to_json()).valid, fact
+                assert proof.height == python.proof(fact).height, fact
+    return kept
+
+
+def test_kept_relations_answer_as_the_python_engine():
+    seen = []
+
+    @settings(max_examples=8, derandomize=True, database=None, deadline=None)
+    @given(st.one_of(strategies.programs().map(lambda pair: pair[1]), mixed_programs()), st.booleans())
+    def check(text, proofs):
+        note(text)
+        seen.append(assert_kept_like_python(crl.parse(text, "generated.crl"), proofs))
+
+    check()
+    assert sum(seen) > 0, seen  # fails if nothing is ever kept in DuckDB
+
+
+def test_a_python_stratum_reading_a_kept_relation_gets_it_moved():
+    # big/2 holds an integer beyond 64 bits, so its stratum (big, mid) stays in Python and reads path from DuckDB;
+    # top's stratum runs on DuckDB again
+    program = crl.parse('e(1, 2). e(2, 3). e(3, "1"). path(X, Y) :- e(X, Y). path(X, Z) :- path(X, Y), e(Y, Z). '
+                        'big(X, 100000000000000000000) :- path(X, "1"), not path(X, X). mid(X) :- big(X, _). '
+                        'top(X) :- path(X, 3), not mid(X).')
+    for proofs in (True, False):
+        model = assert_same(program, "duckdb", proofs=proofs)
+        assert [engine for _, engine, _ in model.engines] == ["duckdb", "python", "duckdb"], model.engines
+        assert model.store.kept == {"top"}  # path moved to Python for big's stratum; top stayed in DuckDB
+        assert model.facts("top") == set() and model.facts("mid") == {(1,), (2,), (3,)}
+        assert_kept_like_python(program, proofs)
+
+
+def test_a_query_or_relation_moves_a_kept_relation_to_python():
+    program = crl.parse('e(1, 2). e(2, a). path(X, Y) :- e(X, Y). path(X, Z) :- path(X, Y), e(Y, Z).')
+    model = crl.evaluate(program, engine="duckdb")
+    assert model.store.kept == {"path"} and len(model.relation("e")) == 2
+    assert model.query("path(1, X)") == [{"X": 2}, {"X": "a"}]
+    assert model.store.kept == set()
+    assert set(model.relation("path").facts) == {(1, 2), (1, "a"), (2, "a")}
+    assert crl.check(model.proof("path(1, a)").to_json()).valid  # provenance still read from DuckDB
+
+
+def test_cli_counts_and_proves_from_a_kept_relation(tmp_path, capsys):
+    from crl.cli import main
+
+    path = tmp_path / "p.crl"
+    path.write_text("e(1,2). e(2,3). e(3,1). p(X,Y) :- e(X,Y). p(X,Z) :- p(X,Y), e(Y,Z).\n")
+    for flags in ([], ["--no-proofs"]):
+        assert main(["run", str(path), "--count", *flags]) == 0
+        expected = capsys.readouterr().out
+        assert main(["run", str(path), "--count", "--engine", "duckdb", *flags]) == 0
+        assert capsys.readouterr().out == expected == "p/2: 9 facts\n"
+    out = tmp_path / "proof.json"
+    assert main(["prove", "p(1, 1)", str(path), "--engine", "duckdb", "-o", str(out)]) == 0
+    assert main(["check", str(out)]) == 0
