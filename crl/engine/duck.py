@@ -29,7 +29,10 @@ Python from the last state Python held, which gives crl's answer or crl's error.
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 import time
+import weakref
 
 from crl import collector
 from crl.engine import sql
@@ -44,7 +47,9 @@ from crl.syntax import nodes as n
 ENGINES = ("auto", "python", "duckdb")
 AUTO_INPUT = 200_000
 AUTO_DELTA = 20_000
-INDEX_ROWS = 10_000      # a table looked up by key gets an index past this many rows
+SCAN_ROWS = 100_000      # a table up to this size is scanned for each fact looked up
+BLOCK_ROWS = 100_000     # at most this many facts sharing a first value are fetched and kept for lookups
+MEMORY_LIMIT = "5GB"     # DuckDB's buffer memory; past it, it spills to a temporary directory of its own
 STREAM_ROWS = 65_536     # facts fetched from DuckDB at a time
 AUTO_RULE = (f"python, to duckdb when an iteration derives >= {AUTO_DELTA:,} facts (big and shallow; deep strata "
              f"stay); without proofs a linear stratum reading >= {AUTO_INPUT:,} facts starts on duckdb as one "
@@ -248,11 +253,17 @@ class _Store:
 
         self.duckdb = duckdb
         self.con = duckdb.connect(":memory:")
+        # a directory of its own for what DuckDB spills past MEMORY_LIMIT, removed with the store
+        self.spill = tempfile.mkdtemp(prefix="crl-duckdb-")
+        self._cleanup = weakref.finalize(self, shutil.rmtree, self.spill, True)
+        self.con.execute(f"SET temp_directory = '{self.spill}'")
+        self.con.execute(f"SET memory_limit = '{MEMORY_LIMIT}'")
         self.schema = schema
         self.relations = relations
         self.loaded: set[str] = set()
         self.derived: dict[str, dict] = {}     # pred -> {rule id: substitution kinds}, for DuckDB-derived tables
-        self.indexed: set[str] = set()
+        self._counts: dict[str, int] = {}
+        self._blocks: dict[tuple, dict | bool] = {}  # (pred, first value) -> {rest of the key: row}, for lookups
         # the predicates of strata that ended here whose facts are in DuckDB only (their Python relations hold
         # what Python derived before the stratum moved, if anything); `materialize` moves them to Python
         self.kept: set[str] = set()
@@ -263,6 +274,7 @@ class _Store:
 
     def close(self) -> None:
         self.con.close()
+        self._cleanup()
 
     def columns(self, pred: str) -> list[str]:
         return sql.key_columns(len(self.schema.kinds[pred]))
@@ -405,7 +417,11 @@ class _Store:
             rel.index(positions)
 
     def count(self, pred: str) -> int:
-        return self.con.execute(f"SELECT count(*) FROM {self.schema.table(pred)}").fetchone()[0]
+        """How many facts the table of `pred` holds (a kept table never changes, so this is asked once)."""
+        number = self._counts.get(pred)
+        if number is None:
+            number = self._counts[pred] = self.con.execute(f"SELECT count(*) FROM {self.schema.table(pred)}").fetchone()[0]
+        return number
 
     def key(self, pred: str, args: tuple) -> list[int] | None:
         """The encoded columns of a fact, or None when no fact of `pred` can have these values."""
@@ -431,24 +447,32 @@ class _Store:
         return " AND ".join(f"{prefix}c{p} = ?" for p in sorted(positions)) or "TRUE"
 
     def lookup(self, pred: str, args: tuple) -> tuple | None:
-        """The row of a fact (`(rule, v0, ..)` with proofs, else `(1,)`), or None when `pred` lacks it."""
+        """The row of a fact (`(rule, v0, ..)` with proofs, else `(1,)`), or None when `pred` lacks it.
+
+        No index (on 10^7 facts DuckDB's costs seconds and gigabytes to build): a small table is scanned; of
+        a big one, the facts sharing the first value are fetched in one scan and kept (a proof's facts of one
+        predicate often share it: the X of every path(X, _) on the way to path(X, Z)), unless they are many."""
         key = self.key(pred, args)
         if key is None:
             return None
-        self._index(pred)
-        shown = ", ".join(["rule"] + [f"v{i}" for i in range(self._width(pred))]) if self.proofs[pred] else "1"
-        return self.con.execute(f"SELECT {shown} FROM {self.schema.table(pred)} WHERE {self._where(range(len(key)))} "
-                                f"LIMIT 1", key).fetchone()
+        table, width = self.schema.table(pred), self._width(pred)
+        shown = ", ".join(["rule"] + [f"v{i}" for i in range(width)]) if self.proofs[pred] else "1"
+        if len(key) > 1 and self.count(pred) > SCAN_ROWS:
+            block = self._blocks.get((pred, key[0]))
+            if block is None:
+                cols = ", ".join(self.columns(pred)[1:])
+                rows = self.con.execute(f"SELECT {cols}, {shown} FROM {table} WHERE c0 = ? LIMIT {BLOCK_ROWS + 1}",
+                                        key[:1]).fetchall()
+                arity = len(key) - 1
+                block = {tuple(row[:arity]): row[arity:] for row in rows} if len(rows) <= BLOCK_ROWS else False
+                self._blocks[(pred, key[0])] = block
+            if block is not False:
+                return block.get(tuple(key[1:]))
+        return self.con.execute(f"SELECT {shown} FROM {table} WHERE {self._where(range(len(key)))} LIMIT 1",
+                                key).fetchone()
 
     def _width(self, pred: str) -> int:
         return max((len(s) for s in self.derived[pred].values()), default=0)
-
-    def _index(self, pred: str) -> None:
-        """An index on the fact columns of a big table, built the first time a fact of it is looked up."""
-        if pred not in self.indexed and self.count(pred) > INDEX_ROWS:
-            table = self.schema.table(pred)
-            self.con.execute(f"CREATE INDEX {table}_key ON {table} ({', '.join(self.columns(pred))})")
-        self.indexed.add(pred)
 
     def stream(self, pred: str, known: dict[int, object] | None = None, *, ordered: bool = False):
         """The facts of `pred` in DuckDB (those with the values `known` at their positions), decoded, in
@@ -538,6 +562,7 @@ class _Store:
         clause = self.rules[rule]
         subst = {name: self.schema.decode(v, kind)
                  for (name, kind), v in zip(self.derived[pred][rule], row[1:])}
+        subst.update((a.name, v) for a, v in zip(clause.head.args, args) if isinstance(a, n.Var))
         premises = [tuple(a.value if isinstance(a, n.Const) else subst[a.name] for a in atom.args)
                     for atom in clause.positives]
         return (rule, *premises)

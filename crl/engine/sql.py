@@ -172,7 +172,8 @@ class Variant:
     delta_index: int | None
     select: str
     head_kinds: list[str]
-    subst: list[tuple[str, str]]      # (variable, kind) stored as v0, v1, ... in this order
+    subst: list[tuple[str, str]]      # (variable, kind) stored as v0, v1, ... in this order; a variable that
+    # is an argument of the head is not among them (the fact holds its value)
 
 
 def key_columns(arity: int) -> list[str]:
@@ -282,7 +283,10 @@ def translate(clause: Clause, delta_index: int | None, schema: Schema, *, kinds_
             wheres.append(f"{left} {_CMP[lit.op]} {right}")
     head = [expr(arg) for arg in clause.head.args]
     head_kinds = [k for _, k in head]
-    subst = [(name, kind[name]) for name in clause.variables() if name in env and _from_atom(clause, name)]
+    # a variable the head holds as an argument is read off the fact itself, so it is not stored
+    in_head = {a.name for a in clause.head.args if isinstance(a, n.Var)}
+    subst = [(name, kind[name]) for name in clause.variables()
+             if name in env and _from_atom(clause, name) and name not in in_head]
     if kinds_only:
         return Variant(clause, delta_index, "", head_kinds, subst)
     target = schema.kinds[clause.head.pred]
