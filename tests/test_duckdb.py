@@ -421,3 +421,14 @@ def test_cli_counts_and_proves_from_a_kept_relation(tmp_path, capsys):
     out = tmp_path / "proof.json"
     assert main(["prove", "p(1, 1)", str(path), "--engine", "duckdb", "-o", str(out)]) == 0
     assert main(["check", str(out)]) == 0
+
+
+@pytest.mark.parametrize("block", [1, 1000])
+def test_lookups_in_big_tables_by_block_or_by_key(monkeypatch, block):
+    # every table counts as big: a lookup fetches the facts sharing its first value (kept when at most `block`)
+    monkeypatch.setattr(duck, "SCAN_ROWS", 0)
+    monkeypatch.setattr(duck, "BLOCK_ROWS", block)
+    program = crl.parse('e(1, 2). e(2, 3). e(3, "1"). e("1", 1). e(a, 1). e(1, a). '
+                        'path(X, Y) :- e(X, Y). path(X, Z) :- path(X, Y), e(Y, Z). t(X, Y, X) :- path(X, Y).')
+    for proofs in (True, False):
+        assert assert_kept_like_python(program, proofs) == 2
