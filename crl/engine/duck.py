@@ -7,13 +7,15 @@ extra (`crl[duckdb]`, with numpy to move facts in bulk); nothing else in crl imp
 
 Each DuckDB stratum keeps, per predicate, one table `t<k>(c0.., rule, rank, v0..)`: the fact,
 the rule that first derived it, the iteration that did (its rank) and the rule's substitution
-(the variables its positive atoms bind). Iteration i computes every rule variant against the
-delta of i-1, drops what is already known (`NOT EXISTS`), keeps one derivation per new fact
-(`DISTINCT ON`), and only then inserts, exactly like Python's `new -> delta -> facts`; so a
-fact's derivation is one of least height within its stratum, as in Python, and proofs are of
-the same minimal height. Facts move to Python in bulk when the stratum ends; their provenance
-stays in DuckDB (`DEFERRED` in `Relation.facts`) until a proof asks for it, and the model
-resolves it then (`provenance`), so the proof layer reads one interface for both engines.
+(the variables its positive atoms bind, less those the head holds: the fact has their values).
+Iteration i computes every rule variant against the delta of i-1, drops what is already known
+(`NOT EXISTS`), keeps one derivation per new fact (`DISTINCT ON`), and only then inserts, exactly
+like Python's `new -> delta -> facts`; so a fact's derivation is one of least height within its stratum, as in Python, and proofs are of
+the same minimal height. When a stratum ends its facts stay in DuckDB (`_Store.kept`): the model
+(`_Kept`) counts them, looks them up, streams them in crl's order and reads their provenance there,
+and a relation moves to Python in bulk (numpy columns) only when Python needs it: a later stratum
+evaluated in Python reads it, a query joins over it, or a caller asks for `relation(pred)`. A fact's
+provenance is read off its row when a proof asks for it (`DEFERRED` in `Relation.facts` once moved).
 
 `auto`, from what benchmarks/duckdb.py measured (docs/performance.md): every stratum starts in
 Python and moves to DuckDB after any iteration that derives `AUTO_DELTA` facts or more: big,
@@ -24,7 +26,8 @@ iterations cost microseconds inside DuckDB too) that reads at least `AUTO_INPUT`
 DuckDB. A stratum that stops at a
 goal (`stop_when`) or that sql.py cannot express crl's way stays in Python. If DuckDB raises
 while evaluating (64-bit overflow, division by zero, a shift count), the stratum goes on in
-Python from the last state Python held, which gives crl's answer or crl's error.
+Python from the last state Python held, which gives crl's answer or crl's error. DuckDB's memory
+is capped at `MEMORY_LIMIT`; past it, it spills to a temporary directory the store removes.
 """
 
 from __future__ import annotations
