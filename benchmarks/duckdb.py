@@ -12,6 +12,10 @@ as `timeout`.
     nice python benchmarks/duckdb.py --rows tc_chain_1000 tc_rand sg --repeat 3
     nice python benchmarks/duckdb.py --rows tc_random_3500 --repeat 1          # the big rows: one at a time
     nice python benchmarks/duckdb.py --rows tc_random_10000 --systems "duckdb" "duckdb no proofs" --repeat 1
+    nice python benchmarks/duckdb.py --rows tc_random_10000 --systems "duckdb prove" --prove "path(1, 2)" --repeat 1
+
+`--prove GOAL` adds the systems "python prove" and "duckdb prove": `crl prove GOAL FILE --engine E -o proof.json`
+(the whole process: evaluation, then extraction), then `crl check proof.json`, whose verdict is printed.
 """
 
 from __future__ import annotations
@@ -99,6 +103,7 @@ def main() -> int:
     parser.add_argument("--systems", nargs="*", default=None, help="e.g. python 'duckdb no proofs' clingo")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--timeout", type=float, default=600)
+    parser.add_argument("--prove", default=None, help="a goal to prove with each engine, e.g. 'path(1, 2)'")
     args = parser.parse_args()
     table = rows()
     chosen = args.rows or list(table)
@@ -122,6 +127,10 @@ def main() -> int:
             systems = {f"{engine}{' no proofs' if not proofs else ''}":
                        CRL + ["run", str(path), *extra, "--count", "--engine", engine] + ([] if proofs else ["--no-proofs"])
                        for proofs in (True, False) for engine in ("python", "duckdb", "auto")}
+            proof = Path(tmp) / "proof.json"
+            if args.prove is not None:
+                systems.update({f"{engine} prove": CRL + ["prove", args.prove, str(path), *extra, "--engine", engine,
+                                                          "-o", str(proof)] for engine in ("python", "duckdb")})
             if clingo and asp is not None:
                 lp = Path(tmp) / f"{name}.lp"
                 lp.write_text(asp)
@@ -133,7 +142,13 @@ def main() -> int:
                 results = [run(cmd, args.timeout) for _ in range(args.repeat)]
                 best = sorted(results, key=lambda r: r["seconds"])[len(results) // 2]
                 facts = count(best["out"], pred)
-                if best["out"] != "timeout":
+                if label.endswith(" prove"):  # no count: the verdict of the independent checker instead
+                    facts = None
+                    if best["out"] != "timeout" and not best["out"].startswith("exit"):
+                        checked = subprocess.run([*CRL, "check", str(proof)], capture_output=True, text=True)
+                        best["out"] = f"check exit {checked.returncode}: {checked.stdout.strip()[:40]}"
+                        bad |= checked.returncode != 0
+                elif best["out"] != "timeout":
                     counts.add(facts)
                 cpu = f"{best['cpu']:.1f}" if best["cpu"] is not None else "-"
                 rss = f"{best['rss_mb']:.0f}" if best["rss_mb"] is not None else "-"
