@@ -341,7 +341,7 @@ def answer(program: Program, queries=None, *, every: bool = False, proofs: bool 
     goals = None if listed else {atom.pred for q in asked for atom in q.atoms()}
     model = evaluate(program, proofs=proofs, goals=goals, engine=engine)
     answered = [model.answers(q) for q in asked]
-    relations = sorted(model.relations() if every else model.program.derived()) if listed else None
+    relations = sorted(model.program.arities if every else model.program.derived()) if listed else None
     return Answers(model, answered, relations)
 
 
