@@ -13,13 +13,17 @@ marked strict xfail with the reason, so a change of behaviour shows.
 
 from __future__ import annotations
 
+import functools
 import re
-from types import SimpleNamespace
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
 
 import datalog_conformance as conformance
 import pytest
 import yaml
 from datalog_conformance import plugin
+from datalog_conformance import schema
 
 import crl
 
@@ -77,44 +81,139 @@ def crl_rule(text: str, lowercase_variables: bool) -> str:
 
 
 class CrlEvaluator:
-    """The suite's `DatalogEvaluator` protocol over crl: a program in, `{predicate: tuples}` out."""
+    """The suite's `DatalogEvaluator` protocol over crl: a program in, `{predicate: tuples}` out.
 
-    def __init__(self, lowercase_variables: bool):
+    `predicates`, when given, are the only ones returned: the suite's runner compares just the predicates a case
+    expects, and turning every other predicate's tuples (a million in hmmer's model) into its form costs more
+    than a tenth of such a case. The model of the last program evaluated is kept, keyed by the program's rules and
+    facts: the cases of one file share their program and differ only in what they expect of it."""
+
+    def __init__(self, lowercase_variables: bool, predicates: Iterable[str] | None = None):
         self.lowercase_variables = lowercase_variables
+        self.predicates = None if predicates is None else tuple(predicates)
 
     def evaluate(self, program) -> dict[str, set[tuple]]:
-        text = "\n".join(crl_rule(rule, self.lowercase_variables) for rule in program.rules)
-        crl_program = crl.parse(text, source="conformance.crl")
-        for pred, rows in program.facts.items():
-            crl_program.add_facts(pred, rows)
-        model = crl.evaluate(crl_program, proofs=False)
-        return {pred: model.facts(pred) for pred in crl_program.predicates()}
+        key = (self.lowercase_variables, tuple(program.rules),
+               tuple((pred, tuple(rows)) for pred, rows in program.facts.items()))
+        if _last_model[0] != key:
+            _last_model[:] = [None, None]
+            text = "\n".join(crl_rule(rule, self.lowercase_variables) for rule in program.rules)
+            crl_program = crl.parse(text, source="conformance.crl")
+            for pred, rows in program.facts.items():
+                crl_program.add_facts(pred, rows)
+            _last_model[:] = [key, (crl_program.predicates(), crl.evaluate(crl_program, proofs=False))]
+        predicates, model = _last_model[1]
+        wanted = predicates if self.predicates is None else [pred for pred in self.predicates if pred in predicates]
+        return {pred: model.facts(pred) for pred in wanted}
 
 
-def _discover():
-    """The suite's `discover_yaml_tests`, reading its YAML with libyaml's C loader where there is one.
+_last_model: list = [None, None]
 
-    The suite reads with PyYAML's pure-Python loader, which takes minutes on its large fact files
-    (hmmer, lubm); every test process collects this module, so that cost is paid by each."""
-    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-    original = plugin.yaml
-    plugin.yaml = SimpleNamespace(safe_load=lambda text: yaml.load(text, Loader=loader))
-    try:
-        return plugin.discover_yaml_tests()
-    finally:
-        plugin.yaml = original
+# Collection reads only each file's case names (`_scan`); a file is parsed when a test of it runs, once per test
+# process (`_program_cases`), so the parse of the large fact files (lubm and hmmer, 20 MB: ~27 s of CPU with
+# libyaml and the suite's schema) is paid by the process that runs their cases, not by every process that
+# collects this module. Every test checks the names the scan found in its file against the parsed file (`load`),
+# so a scan that missed, added or misnamed a case fails; a file where the scan finds no case is parsed at
+# collection. The cases of a file over `_GROUPED_BYTES` run in one test process (--dist loadgroup), which alone
+# parses the file and evaluates its program.
+_ROOT = conformance.get_tests_dir()
+_GROUPED_BYTES = 1_000_000
+_TOP_LINE = re.compile(r"^([A-Za-z_]\w*):(.*)$", re.M)
+_ENTRY_LINE = re.compile(r"^(- |  )([A-Za-z_]\w*):(.*)$", re.M)
+
+
+def _scan(text: str) -> list[str] | None:
+    """The names of a file's program cases, read from its lines as PyYAML writes them; None when it finds none.
+
+    A single-case file has `name:` and `program:` as top-level keys; a multi-case file a top-level `tests:` list
+    whose entries start with `- ` in column 0 and have their other keys indented by two.
+    """
+    top = {match.group(1): match for match in _TOP_LINE.finditer(text)}
+    if "tests" not in top:
+        return [yaml.safe_load(top["name"].group(2))] if "name" in top and "program" in top else None
+    start = top["tests"].end()
+    end = min((match.start() for match in top.values() if match.start() > start), default=len(text))
+    entries: list[dict[str, str]] = []
+    for match in _ENTRY_LINE.finditer(text, start, end):
+        if match.group(1) == "- ":
+            entries.append({})
+        if entries:
+            entries[-1].setdefault(match.group(2), match.group(3))
+    names = [yaml.safe_load(entry.get("name", "")) for entry in entries if "program" in entry]
+    return names or None
+
+
+def _parse_file(path: Path) -> list[schema.TestCase]:
+    """A file's cases exactly as the suite's discovery (`plugin.discover_yaml_tests`) reads them, with libyaml's
+    C loader where there is one (the suite's pure-Python loader takes minutes on the large fact files)."""
+    raw = yaml.load(path.read_text(encoding="utf-8"), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    if raw is None:
+        return []
+    if isinstance(raw, dict) and "tests" in raw:
+        return plugin._load_multi_case_file(raw, path)
+    return [schema.TestCase.from_dict(raw)]
+
+
+@functools.lru_cache(maxsize=1)
+def _program_cases(path: Path) -> list[schema.TestCase]:
+    return [case for case in _parse_file(path) if case.program is not None]
+
+
+@dataclass(frozen=True)
+class CaseRef:
+    """A case as collected: its file, its position among the file's program cases, and its name."""
+
+    path: Path
+    index: int
+    name: str
+
+
+def load(ref: CaseRef) -> schema.TestCase:
+    """The case `ref` names, parsed; fails when the file's cases are not the ones collection found in it."""
+    cases = _program_cases(ref.path)
+    assert [case.name for case in cases] == _NAMES[ref.path], (
+        f"{ref.path}: collection read the case names {_NAMES[ref.path]}, the suite's parse gives "
+        f"{[case.name for case in cases]}: mend _scan")
+    return cases[ref.index]
+
+
+_NAMES: dict[Path, list[str]] = {}
 
 
 def _cases():
-    root = conformance.get_tests_dir()
-    for path, case in _discover():
-        if "defeasible" in path.relative_to(root).parts or case.program is None:
+    for path in sorted(_ROOT.rglob("*.yaml")):
+        relative = path.relative_to(_ROOT)
+        if "defeasible" in relative.parts:
             continue
-        marks = [pytest.mark.xfail(reason=_DIFFERENCES[case.name], strict=True)] if case.name in _DIFFERENCES else []
-        yield pytest.param(case, id=f"{path.relative_to(root).with_suffix('').as_posix()}::{case.name}", marks=marks)
+        names = _scan(path.read_text(encoding="utf-8"))
+        if names is None:
+            names = [case.name for case in _parse_file(path) if case.program is not None]
+        _NAMES[path] = names
+        group = [pytest.mark.xdist_group(f"conformance-{path.stem}")] if path.stat().st_size > _GROUPED_BYTES else []
+        for index, name in enumerate(names):
+            marks = [pytest.mark.xfail(reason=_DIFFERENCES[name], strict=True)] if name in _DIFFERENCES else []
+            yield pytest.param(CaseRef(path, index, name), id=f"{relative.with_suffix('').as_posix()}::{name}",
+                               marks=marks + group)
 
 
 CASES = list(_cases())
+
+
+def test_the_scan_reads_the_names_the_parse_gives():
+    entry = {"description": "a: b", "source": "s", "tags": ["t"], "program": {"rules": ["p(X) :- q(X)"],
+                                                                             "facts": {"q": [[1], ["name: x"]]}}}
+    files = [
+        {"source": "s", "tags": ["t"], "tests": [{"name": "a", **entry}, {**entry, "name": "b: c"},
+                                                {"name": "theory_only", "theory": {}}, {"name": "d", **entry}],
+         "verification": {"name": "v"}},
+        {"name": "one", **entry},
+        {"name": "no_program", "theory": {}},
+        {"tests": [{"name": "t", "theory": {}}], "name": "top"},
+    ]
+    for raw in files:
+        entries = raw["tests"] if "tests" in raw else [raw]
+        names = [entry["name"] for entry in entries if "program" in entry]
+        assert _scan(yaml.safe_dump(raw)) == (names or None), raw
 
 
 def test_the_suite_has_its_114_cases():
@@ -123,8 +222,9 @@ def test_the_suite_has_its_114_cases():
 
 @pytest.mark.parametrize("case", CASES)
 def test_conformance(case):
+    case = load(case)
     assert case.skip is None
-    evaluator = CrlEvaluator(_uses_lowercase_variables(case))
+    evaluator = CrlEvaluator(_uses_lowercase_variables(case), None if case.expect is None else case.expect)
     if case.expect_error is not None:
         with pytest.raises(crl.CrlError) as raised:
             evaluator.evaluate(case.program)

@@ -107,11 +107,13 @@ class _Engine(CrlEvaluator):
 # keeps such strata in Python (docs/performance.md, DuckDB).
 _SLOW_ON_DUCKDB = ("souffle_hmmer_CPtrLoad", "souffle_hmmer_CPtrStore")
 _CASES = [param for mark in test_conformance.test_conformance.pytestmark if mark.name == "parametrize"
-          for param in mark.args[1] if not param.marks and param.values[0].name not in _SLOW_ON_DUCKDB]
+          for param in mark.args[1] if not any(param_mark.name == "xfail" for param_mark in param.marks)
+          and param.values[0].name not in _SLOW_ON_DUCKDB]
 
 
 @pytest.mark.parametrize("case", _CASES)
 def test_conformance_suite_on_duckdb(case):
+    case = test_conformance.load(case)
     if case.expect_error is not None:
         return  # refused while parsing or checking, before any engine runs
     program = _Engine(_uses_lowercase_variables(case), "duckdb").evaluate(case.program)
