@@ -93,8 +93,7 @@ class CrlEvaluator:
         self.predicates = None if predicates is None else tuple(predicates)
 
     def evaluate(self, program) -> dict[str, set[tuple]]:
-        key = (self.lowercase_variables, tuple(program.rules),
-               tuple((pred, tuple(rows)) for pred, rows in program.facts.items()))
+        key = program_key(program, self.lowercase_variables)
         if _last_model[0] != key:
             _last_model[:] = [None, None]
             text = "\n".join(crl_rule(rule, self.lowercase_variables) for rule in program.rules)
@@ -108,6 +107,11 @@ class CrlEvaluator:
 
 
 _last_model: list = [None, None]
+
+
+def program_key(program, lowercase_variables: bool) -> tuple:
+    """What crl's model of a suite program depends on: its rules, its facts and how its variables are written."""
+    return (lowercase_variables, tuple(program.rules), tuple((pred, tuple(rows)) for pred, rows in program.facts.items()))
 
 # Collection reads only each file's case names (`_scan`); a file is parsed when a test of it runs, once per test
 # process (`_program_cases`), so the parse of the large fact files (lubm and hmmer, 20 MB: ~27 s of CPU with

@@ -111,14 +111,23 @@ _CASES = [param for mark in test_conformance.test_conformance.pytestmark if mark
           and param.values[0].name not in _SLOW_ON_DUCKDB]
 
 
+# The programs this test process has compared: the cases of one file share their program and differ only in what
+# they expect, which this test does not read (it compares whole models with the Python engine's).
+_COMPARED: set[tuple] = set()
+
+
 @pytest.mark.parametrize("case", _CASES)
 def test_conformance_suite_on_duckdb(case):
     case = test_conformance.load(case)
     if case.expect_error is not None:
         return  # refused while parsing or checking, before any engine runs
+    key = test_conformance.program_key(case.program, _uses_lowercase_variables(case))
+    if key in _COMPARED:
+        return
     program = _Engine(_uses_lowercase_variables(case), "duckdb").evaluate(case.program)
     assert_same(program, "duckdb", heights=False)
     assert_same(program, "duckdb", proofs=False)
+    _COMPARED.add(key)
 
 
 def test_strata_really_run_on_duckdb_and_proofs_check(eager):
