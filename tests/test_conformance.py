@@ -220,6 +220,14 @@ def test_the_scan_reads_the_names_the_parse_gives():
         assert _scan(yaml.safe_dump(raw)) == (names or None), raw
 
 
+def test_a_case_fails_when_its_file_holds_other_cases_than_collection_read(monkeypatch):
+    ref = next(param.values[0] for param in CASES if param.values[0].path.name == "transitive.yaml")
+    assert load(ref).name == ref.name
+    monkeypatch.setitem(_NAMES, ref.path, [ref.name, "a_case_the_file_lacks"])
+    with pytest.raises(AssertionError, match="a_case_the_file_lacks"):
+        load(ref)
+
+
 def test_the_suite_has_its_114_cases():
     assert len(CASES) == 114
 
