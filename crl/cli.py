@@ -10,6 +10,7 @@ see one).
 from __future__ import annotations
 
 import argparse
+import atexit
 import json
 import os
 import sys
@@ -488,6 +489,9 @@ def entry() -> None:
             pass
         except (OSError, ValueError):
             code = code or 120
+    # The exit handlers still run (a DuckDB store's spill directory is removed by one, weakref.finalize);
+    # only the freeing of every object is skipped.
+    atexit._run_exitfuncs()
     os._exit(code if isinstance(code, int) else 3)
 
 
