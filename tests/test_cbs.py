@@ -75,8 +75,9 @@ def _sound(plan) -> None:
 
 # Unsolvable plain worlds are left out: conflict-based search cannot tell that there is no plan
 # and only gives up at its limits (the centralised planner says so instead).
-SEEDS = [s for s in range(0, 150, 3) if solve(world(s).map, world(s).goals, world(s).codes, (),
-                                                world(s).no_move).solvable or not _plain(world(s))]
+# (Only plain worlds are solved here, at collection: every test process collects this list.)
+SEEDS = [s for s in range(0, 150, 3) if not _plain(world(s)) or solve(world(s).map, world(s).goals, world(s).codes,
+                                                                     (), world(s).no_move).solvable]
 
 
 @pytest.mark.parametrize("seed", SEEDS)
