@@ -444,3 +444,67 @@ def test_a_malformed_bundle_against_a_world_exits_2(corridor, tmp_path, capsys):
     path.write_text(json.dumps(bundle))
     assert cli.main(["check", str(path), "--program", str(WORLDS / "corridor.crl")]) == 2
     assert 'missing field "nodes"' in capsys.readouterr().err
+
+
+def _forged_bundle(text: str, order: list, edit: dict) -> dict:
+    """A team bundle planned in `order` by the timed rules themselves, each agent around the agents before it, with
+    `edit[agent](given)` replacing some of the facts its search is given: each proof checks by itself, and embeds
+    the world's own program (so `crl check --program` compares equal)."""
+    from crl.engine import evaluate
+    from crl.planning.prioritised import _Reservations, kept, timed_program
+    from crl.proof import extract
+
+    program = crl.parse(text)
+    timed = timed_program(program)
+    plans = _Reservations(program.world)
+    proofs = {}
+    for agent in order:
+        given = plans.facts(agent, 30)
+        given.update(edit.get(agent, lambda g: {})(given))
+        searched = timed.with_facts({p: (rows, timed.facts.get(p, set())) for p, rows in given.items()})
+        model = evaluate(searched, goals=["timed_goal"], stop_when="timed_goal")
+        proof = kept(extract(model, "timed_goal", min(model.facts("timed_goal"))))
+        plans.add(agent, proof)
+        proofs[agent] = proof.to_json()
+    return {"format": "crl-proof-bundle", "version": 1, "kind": "team", "order": list(order),
+            "proofs": [proofs[a] for a in sorted(proofs)]}
+
+
+def _check_bundle(bundle: dict, text: str, tmp_path) -> list:
+    """The verdicts of `crl check` on the bundle, without the world and with it."""
+    path, world = tmp_path / "team.json", tmp_path / "world.crl"
+    path.write_text(json.dumps(bundle))
+    world.write_text(text)
+    return [[r for r in crl.api.check_file(path, program) if not r.valid] for program in (None, crl.load(world))]
+
+
+TWO_CODES = ("grid {\n##########\n#c..1###d#\n####.#####\n####.#####\n#2...C.DG#\n##########\n}\ncode(c).\ncode(d).\n"
+             "goal_of(1, 4, 1).\ngoal_of(2, 8, 4).\nno_move(4, 3, down).\nno_move(4, 4, up).\n")
+
+
+def test_a_tell_of_two_code_bits_from_a_sender_that_knows_one_is_rejected(tmp_path):
+    """Code d's terminal is walled in: nobody can know d (the relaxation certifies the world unsolvable). Agent 1
+    reads c and waits at the window (an errand); agent 2's proof hears bit 3, c and d at once, from agent 1."""
+    assert not crl.api.plan_agents(crl.parse(TWO_CODES), "prioritised").solvable
+    errand = {"errand": {(4, 3, 9, 0, 1, 4)}, "errands_required": {(4,)}}
+    forged = {1: lambda g: errand,
+              2: lambda g: {"hear": {(t, x, y, 3, s) for t, x, y, b, s in g["hear"] if b == 1}}}
+    for bad in _check_bundle(_forged_bundle(TWO_CODES, [1, 2], forged), TWO_CODES, tmp_path):
+        assert bad and "hear(9, 4, 4, 3, 1)" in bad[-1].message
+
+
+WALKOVER = ("grid {\n########\n#1..2a.#\n#......#\n######A#\n########\n#3.....#\n########\n}\n"
+            "goal_of(1, 6, 3).\ngoal_of(2, 6, 1).\ngoal_of(3, 6, 5).\n")
+
+
+def test_an_agent_that_walks_over_a_key_another_picks_up_later_is_rejected(tmp_path):
+    """Agent 1 picks up key a at (5, 1) at time 4 to open door A, its goal. Agent 2, planned after it (and before
+    agent 3, so its reservations need only be true, not complete), leaves out the busy rows that keep the key's
+    cell for agent 1 and steps on it at time 1: under the world's rules it would take the key."""
+    honest = _forged_bundle(WALKOVER, [1, 2, 3], {})
+    assert _check_bundle(honest, WALKOVER, tmp_path) == [[], []]
+    forged = _forged_bundle(WALKOVER, [1, 2, 3], {2: lambda g: {
+        "busy": {row for row in g["busy"] if not (row[1:] == (5, 1) and row[0] < 4)}}})
+    assert _Timeline(2, read(forged["proofs"][1])).cells[1] == (5, 1)
+    for bad in _check_bundle(forged, WALKOVER, tmp_path):
+        assert bad and "where the key of bit 1 lies until agent 1 picks it up at time 4" in bad[-1].message

@@ -9,7 +9,8 @@ goal `timed_goal(...)` back to time 0. The team is accepted when
     one world predicate are equal), and, when the caller gives the world's agents, there is one proof per agent,
   * each timeline moves at most one cell, up, down, left or right, per time step,
   * no two agents, a finished agent staying on its last cell, are on one cell at one time, or swap in one step,
-    and no key bit is picked up by two agents,
+    no key bit is picked up by two agents, and no agent stands on a key's cell before the agent that picks the
+    key up does (under the world's rules the first to stand there takes it),
   * each reservation a proof assumed is what the others' timelines do: its `busy` and `crossing` extensions
     hold every cell and move of the others (so each `not busy`, `not crossing` is true of them), each `settle`
     it used is after the others' last visit, each `open_mask` bit a door another agent opened earlier, each
@@ -203,6 +204,12 @@ def _meet(team: list) -> None:
                     raise Reject(f"agents {a.agent} and {b.agent} swap {a.at(t - 1)} and {a.at(t)} in step {t}")
             for bit in a.gained.keys() & b.gained.keys():
                 raise Reject(f"agents {a.agent} and {b.agent} both pick up the key of bit {bit}")
+            for picker, walker in ((a, b), (b, a)):  # a key on the floor is the first visitor's
+                for bit, when in picker.gained.items():
+                    early = [t for t in range(when) if walker.at(t) == picker.at(when)]
+                    if early:
+                        raise Reject(f"agent {walker.agent} stands on {picker.at(when)} at time {early[0]}, where the "
+                                     f"key of bit {bit} lies until agent {picker.agent} picks it up at time {when}")
 
 
 def _reservations(me: _Timeline, others: list, before: list) -> None:
@@ -250,7 +257,7 @@ def _reservations(me: _Timeline, others: list, before: list) -> None:
     for t, x, y, bit, sender in me.used["hear"]:
         o = next((o for o in others if o.agent == sender), None)
         if o is None or t < 1 or abs(o.at(t - 1)[0] - x) + abs(o.at(t - 1)[1] - y) != 1 or o.at(t) != o.at(t - 1) \
-                or not o.knows(t - 1) & bit:
+                or bit <= 0 or bit & (bit - 1) or o.knows(t - 1) & bit != bit:  # one bit, and the sender knows it
             raise Reject(f"{who} assumes hear({t}, {x}, {y}, {bit}, {sender}), but agent {sender} does not stay "
                          f"next to ({x}, {y}) in step {t} knowing code bit {bit}")
 
