@@ -446,16 +446,25 @@ def test_a_malformed_bundle_against_a_world_exits_2(corridor, tmp_path, capsys):
     assert 'missing field "nodes"' in capsys.readouterr().err
 
 
-def _forged_bundle(text: str, order: list, edit: dict) -> dict:
+def _forged_bundle(text: str, order: list, edit: dict, rules=None) -> dict:
     """A team bundle planned in `order` by the timed rules themselves, each agent around the agents before it, with
     `edit[agent](given)` replacing some of the facts its search is given: each proof checks by itself, and embeds
-    the world's own program (so `crl check --program` compares equal)."""
+    the world's own program (so `crl check --program` compares equal), or, with `rules` (a filter of the timed
+    rules), a program with rules left out."""
     from crl.engine import evaluate
     from crl.planning.prioritised import _Reservations, kept, timed_program
     from crl.proof import extract
 
     program = crl.parse(text)
     timed = timed_program(program)
+    if rules is not None:
+        from crl.program import build
+        from crl.planning.agents import agents_items
+        from crl.planning.prioritised import timed_items
+
+        timed = build(list(program.items) + list(agents_items()) + [r for r in timed_items() if rules(r)],
+                      program.source)
+        timed.world = program.world
     plans = _Reservations(program.world)
     proofs = {}
     for agent in order:
@@ -508,3 +517,20 @@ def test_an_agent_that_walks_over_a_key_another_picks_up_later_is_rejected(tmp_p
     assert _Timeline(2, read(forged["proofs"][1])).cells[1] == (5, 1)
     for bad in _check_bundle(forged, WALKOVER, tmp_path):
         assert bad and "where the key of bit 1 lies until agent 1 picks it up at time 4" in bad[-1].message
+
+
+MAGIC = "grid {\n#######\n#1..ZG#\n#######\n}\ngoal_of(1, 5, 1).\nenter(X, Y, 0, 0, 64, 0) :- door(z, X, Y).\n"
+
+
+def test_an_errand_whose_bit_is_a_code_of_the_worlds_own_enter_rule_is_rejected_against_the_world(tmp_path):
+    """The world's own enter rule makes door Z a code door of bit 64, which is no key's and which no terminal
+    gives: no plan exists. An errand of bit 64 (above every key bit) would give agent 1 that code; the timed rules
+    refuse an errand bit at or below an enter mask, so the forger leaves those rules out: the proof then checks
+    by itself, and is rejected against the world."""
+    assert not crl.api.plan_agents(crl.parse(MAGIC), "prioritised").solvable
+    errand = {1: lambda g: {"errand": {(1, 1, 1, 0, 0, 64)}, "errands_required": {(64,)}}}
+    forged = _forged_bundle(MAGIC, [1], errand, rules=lambda r: not (r.text.startswith("low_errand")
+                                                                      and "enter(" in r.text))
+    alone, against = _check_bundle(forged, MAGIC, tmp_path)
+    assert not alone
+    assert against and "low_errand" in against[0].message
