@@ -688,10 +688,16 @@ def check_file(path: str | Path, program: Program | None = None) -> list:
     try:
         results = [(check_certificate if _checker.certificate.is_certificate(proof) else check)(proof, program)
                    for proof in proofs]
-        if data.get("format") == _checker.BUNDLE and data.get("kind") == "team":
+        team = data.get("format") == _checker.BUNDLE and data.get("kind") == "team"
+        if not team and program is not None and has_agents(program) \
+                and any(isinstance(p, dict) and isinstance(p.get("goal"), dict) and p["goal"].get("pred") == "timed_goal"
+                        for p in proofs):
+            team = True  # one agent's proof assumes what the others do: only its team's check says whether they do
+        if team:
             # with the world, the bundle must also have a proof for each of its agents
             agents = sorted(program.world.agents) if program is not None and has_agents(program) else None
-            results.append(_checker.check_team(proofs, data.get("order"), agents))
+            results.append(_checker.check_team(proofs, data.get("order") if data.get("kind") == "team" else None,
+                                               agents))
         return results
     except _checker.ProofFormatError as err:
         raise _checker.ProofFormatError(f"{path}: {err}") from None

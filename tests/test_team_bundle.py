@@ -534,3 +534,19 @@ def test_an_errand_whose_bit_is_a_code_of_the_worlds_own_enter_rule_is_rejected_
     alone, against = _check_bundle(forged, MAGIC, tmp_path)
     assert not alone
     assert against and "low_errand" in against[0].message
+
+
+def test_agents_proofs_outside_a_team_bundle_are_checked_as_a_team_against_the_world(tmp_path):
+    """An agent's proof assumes what the others do: with `kind` dropped from a bundle, or one proof alone, the
+    proofs check one by one, and against a world with agents the team check still runs."""
+    forged = _forged_bundle(WALKOVER, [1, 2, 3], {2: lambda g: {
+        "busy": {row for row in g["busy"] if not (row[1:] == (5, 1) and row[0] < 4)}}})
+    world = tmp_path / "world.crl"
+    world.write_text(WALKOVER)
+    for name, data in [("nokind", {k: v for k, v in forged.items() if k != "kind"}),
+                       ("alone", forged["proofs"][2])]:
+        path = tmp_path / f"{name}.json"
+        path.write_text(json.dumps(data))
+        assert all(r.valid for r in crl.api.check_file(path))  # each proof checks by itself
+        verdicts = crl.api.check_file(path, crl.load(world))
+        assert not verdicts[-1].valid and "team" in verdicts[-1].message
