@@ -204,7 +204,7 @@ def test_cli_engine_option(tmp_path, capsys):
     assert main(["run", str(path), "--engine", "duckdb"]) == 0
     assert "p(1,3)." in capsys.readouterr().out
     assert main(["show", "sql", str(path)]) == 0
-    assert "NOT EXISTS" in capsys.readouterr().out
+    assert "ANTI JOIN" in capsys.readouterr().out
     assert main(["show", "strata", "--engine", "duckdb", str(path)]) == 0
     assert "stratum 0: duckdb: engine duckdb" in capsys.readouterr().out
 

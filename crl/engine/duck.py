@@ -9,7 +9,7 @@ Each DuckDB stratum keeps, per predicate, one table `t<k>(c0.., rule, rank, v0..
 the rule that first derived it, the iteration that did (its rank) and the rule's substitution
 (the variables its positive atoms bind, less those the head holds: the fact has their values).
 Iteration i computes every rule variant against the delta of i-1, drops what is already known
-(`NOT EXISTS`), keeps one derivation per new fact (`DISTINCT ON`), and only then inserts, exactly
+(an `ANTI JOIN` on the fact's columns), keeps one derivation per new fact (`DISTINCT ON`), and only then inserts, exactly
 like Python's `new -> delta -> facts`; so a fact's derivation is one of least height within its stratum, as in Python, and proofs are of
 the same minimal height. When a stratum ends its facts stay in DuckDB (`_Store.kept`): the model
 (`_Kept`) counts them, looks them up, streams them in crl's order and reads their provenance there,
@@ -261,6 +261,9 @@ class _Store:
         self._cleanup = weakref.finalize(self, shutil.rmtree, self.spill, True)
         self.con.execute(f"SET temp_directory = '{self.spill}'")
         self.con.execute(f"SET memory_limit = '{MEMORY_LIMIT}'")
+        # no statement relies on a table's row order (crl's order is an ORDER BY): unordered inserts and scans
+        # use less memory and are faster
+        self.con.execute("SET preserve_insertion_order = false")
         self.schema = schema
         self.relations = relations
         self.loaded: set[str] = set()
@@ -656,13 +659,14 @@ class LayerSQL:
         cols = sql.key_columns(len(self.schema.kinds[pred]))
         known = " AND ".join(f"f.{c} = cand.{c}" for c in cols)
         union = " UNION ALL ".join(f"({s})" for s in selects)
+        # An explicit ANTI JOIN on `=` (a fact's columns are never NULL), not NOT EXISTS: DuckDB plans that as a
+        # null-aware join on IS NOT DISTINCT FROM, which cost about a fifth more CPU on 3 x 10^7 facts.
+        unknown = f"FROM ({union}) AS cand ANTI JOIN {table} AS f ON {known}"
         if not self.proofs:
-            return (f"SELECT DISTINCT {', '.join(f'cand.{c}' for c in cols)} FROM ({union}) AS cand "
-                    f"WHERE NOT EXISTS (SELECT 1 FROM {table} AS f WHERE {known})")
+            return f"SELECT DISTINCT {', '.join(f'cand.{c}' for c in cols)} {unknown}"
         rest = ", ".join([f"cand.{c}" for c in cols] + ["cand.rule", f"{int(iteration)} AS rank"] +
                          [f"cand.v{i}" for i in range(self.width[pred])])
-        return (f"SELECT DISTINCT ON ({', '.join(f'cand.{c}' for c in cols)}) {rest} FROM ({union}) AS cand "
-                f"WHERE NOT EXISTS (SELECT 1 FROM {table} AS f WHERE {known})")
+        return f"SELECT DISTINCT ON ({', '.join(f'cand.{c}' for c in cols)}) {rest} {unknown}"
 
 
 def _computes(clause) -> bool:
