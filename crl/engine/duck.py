@@ -52,7 +52,8 @@ AUTO_INPUT = 200_000
 AUTO_DELTA = 20_000
 SCAN_ROWS = 100_000      # a table up to this size is scanned for each fact looked up
 BLOCK_ROWS = 100_000     # at most this many facts sharing a first value are fetched and kept for lookups
-MEMORY_LIMIT = "5GB"     # DuckDB's buffer memory; past it, it spills to a temporary directory of its own
+MEMORY_LIMIT = "7GB"     # DuckDB's buffer memory (issue 18's budget is 8 GB a process; at 5 GB the 8.9e7-fact TC spilled
+#                          about 1 GB and took 147 s, at 7 GB 110 s); past it, it spills to a directory of its own
 STREAM_ROWS = 65_536     # facts fetched from DuckDB at a time
 AUTO_RULE = (f"python, to duckdb when an iteration derives >= {AUTO_DELTA:,} facts (big and shallow; deep strata "
              f"stay); without proofs a linear stratum reading >= {AUTO_INPUT:,} facts starts on duckdb as one "
