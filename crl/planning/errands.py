@@ -157,10 +157,7 @@ def diagnose(relaxed: Relaxed, agent: int, starts: dict[int, Cell], claims: dict
     the others' ways, not by doors or codes), or some bit has no helper.
 
     `claims[a]`: the keys agent a's plan picks up; `opened`: the doors the plans so far open."""
-    claimed = 0
-    for a, keys in claims.items():
-        if a != agent:
-            claimed |= keys
+    claimed = _others_keys(claims, agent)
     mine = errands.get(agent, [])
     start = (starts[agent], 0, 0, 0, 0)
     path = relaxed.search(start, _to_goal(relaxed, agent, mine), claimed, opened, mine, assume=True)
@@ -182,6 +179,15 @@ def diagnose(relaxed: Relaxed, agent: int, starts: dict[int, Cell], claims: dict
     return new or None
 
 
+def _others_keys(claims: dict[int, int], agent: int) -> int:
+    """The mask of the keys the other agents' plans pick up (`claims[a]`: agent a's)."""
+    mask = 0
+    for other, keys in claims.items():
+        if other != agent:
+            mask |= keys
+    return mask
+
+
 def _helper(relaxed: Relaxed, agent: int, bit: int, before: list, starts: dict[int, Cell], claims: dict[int, int],
             opened: int, errands: dict[int, list[Errand]], errand_bit: int) -> tuple[int, Errand] | None:
     """The helper whose relaxed way through an errand supplying `bit` to `agent` (whose way before needing it
@@ -189,11 +195,7 @@ def _helper(relaxed: Relaxed, agent: int, bit: int, before: list, starts: dict[i
     best = None
     near: dict[Cell, int] = {}  # for a code: a cell next to where the receiver can be -> the earliest time
     if relaxed.is_code(bit):
-        others = 0
-        for a, keys in claims.items():
-            if a != agent:
-                others |= keys
-        for there, t in relaxed.reach(before[0], others, opened, errands.get(agent, [])).items():
+        for there, t in relaxed.reach(before[0], _others_keys(claims, agent), opened, errands.get(agent, [])).items():
             for dx, dy in MOVES.values():
                 cell = (there[0] + dx, there[1] + dy)
                 if relaxed.world.is_cell(cell) and cell in relaxed.moves:
@@ -201,10 +203,7 @@ def _helper(relaxed: Relaxed, agent: int, bit: int, before: list, starts: dict[i
     for helper in sorted(starts):
         if helper == agent:
             continue
-        claimed = 0
-        for a, keys in claims.items():
-            if a != helper:
-                claimed |= keys
+        claimed = _others_keys(claims, helper)
         mine = errands.get(helper, [])
         start = (starts[helper], 0, 0, 0, 0)
         if not relaxed.is_code(bit):
