@@ -688,16 +688,12 @@ def check_file(path: str | Path, program: Program | None = None) -> list:
     try:
         results = [(check_certificate if _checker.certificate.is_certificate(proof) else check)(proof, program)
                    for proof in proofs]
-        team = data.get("format") == _checker.BUNDLE and data.get("kind") == "team"
-        if not team and program is not None and has_agents(program) \
-                and any(isinstance(p, dict) and isinstance(p.get("goal"), dict) and p["goal"].get("pred") == "timed_goal"
-                        for p in proofs):
-            team = True  # one agent's proof assumes what the others do: only its team's check says whether they do
-        if team:
-            # with the world, the bundle must also have a proof for each of its agents
-            agents = sorted(program.world.agents) if program is not None and has_agents(program) else None
-            results.append(_checker.check_team(proofs, data.get("order") if data.get("kind") == "team" else None,
-                                               agents))
+        bundle = data.get("format") == _checker.BUNDLE and data.get("kind") == "team"
+        # with the world, the proofs must also be one for each of its agents
+        agents = sorted(program.world.agents) if program is not None and has_agents(program) else None
+        # one agent's proof assumes what the others do: only its team's check says whether they do
+        if bundle or agents is not None and any(_is_agent_proof(p) for p in proofs):
+            results.append(_checker.check_team(proofs, data.get("order") if bundle else None, agents))
         return results
     except _checker.ProofFormatError as err:
         raise _checker.ProofFormatError(f"{path}: {err}") from None
@@ -777,6 +773,12 @@ def certify_plan(program: Program, result=None) -> dict:
     return shortest(result) if result.solvable else unsolvable(program)
 
 
+def _is_agent_proof(proof) -> bool:
+    """Whether `proof` (read JSON) is one agent's proof of a team plan, of `timed_goal`."""
+    goal = proof.get("goal") if isinstance(proof, dict) else None
+    return isinstance(goal, dict) and goal.get("pred") == "timed_goal"
+
+
 def check_certificate(data, program: Program | None = None):
     """`check` for a certificate; with `program`, also verify that its embedded rules and input facts are
     `program`'s (that part uses crl's parser and compiler)."""
@@ -846,7 +848,7 @@ def plan_agents(program: Program, planner: str = "central"):
     if planner == "prioritised":
         from crl.planning.prioritised import plan_prioritised
 
-        return certify_unsolvable(program, plan_prioritised(program))
+        return plan_prioritised(program)  # certifies an unsolvable team itself, as it is called from Python too
     if planner == "cbs":
         from crl.planning.cbs import plan_cbs
 

@@ -233,18 +233,18 @@ def plan_prioritised(program: Program, order: list[int] | None = None, tries: in
             searched.states, searched.seconds = states, time.perf_counter() - started
             return searched
         result.explanation += "; " + searched.explanation
+    # No plan found: the relaxation (crl/planning/team_relaxed.py) may prove that none exists.
+    from crl.planning.team_relaxed import certify_unsolvable
+
     if not result.solvable and failed is not None and small:
         central = plan_agents(program)
         if central.solvable:
             central.explanation = result.explanation + "; planned by the centralised planner instead"
         central.states += states
         central.seconds = time.perf_counter() - started
-        return central
+        return certify_unsolvable(program, central)
     result.states, result.seconds = states, time.perf_counter() - started
     result.order = tried[-1]
-    # No plan found: the relaxation (crl/planning/team_relaxed.py) may prove that none exists.
-    from crl.planning.team_relaxed import certify_unsolvable
-
     return certify_unsolvable(program, result)
 
 
