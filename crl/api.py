@@ -176,7 +176,24 @@ def check(data, program: Program | None = None):
     With `program`, also verify that the proof's embedded program is `program` (same rules,
     axioms among its facts, complete extensions): that part uses crl's parser and compiler.
     Returns the checker's result: `.valid`, `.message`, `.steps`, `.constructive`.
+    One agent's proof of a team world assumes what the other agents do, so with that world as
+    `program` it is also given the team check, which a lone agent's proof fails: check a team's
+    bundle with `check_file`.
     """
+    result = _check_one(data, program)
+    if not result.valid or program is None or not has_agents(program):
+        return result
+    from crl.checker.schema import parse_json
+
+    read = data if isinstance(data, dict) else parse_json(data)
+    if not _is_agent_proof(read):
+        return result
+    team = _checker.check_team([read], None, sorted(program.world.agents))
+    return result if team.valid else dataclasses.replace(result, valid=False, message=team.message)
+
+
+def _check_one(data, program: Program | None):
+    """`check` of one proof, without the team check of an agent's proof (`check_file` runs it on the bundle)."""
     if program is not None and not isinstance(program, Program):
         raise UsageError(f"check(program=...) is a crl Program, got {type(program).__name__}",
                          hint="parse the text first: crl.check(proof, program=crl.parse(text))")
@@ -686,7 +703,7 @@ def check_file(path: str | Path, program: Program | None = None) -> list:
     if program is not None and data.get("kind") == "contingent":
         return check_contingent(data, program)
     try:
-        results = [(check_certificate if _checker.certificate.is_certificate(proof) else check)(proof, program)
+        results = [(check_certificate if _checker.certificate.is_certificate(proof) else _check_one)(proof, program)
                    for proof in proofs]
         bundle = data.get("format") == _checker.BUNDLE and data.get("kind") == "team"
         # with the world, the proofs must also be one for each of its agents

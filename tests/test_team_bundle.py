@@ -117,6 +117,20 @@ def test_bundles_from_the_planners_check_and_their_timelines_are_the_planners(pl
 
 
 @pytest.mark.parametrize("agent", [1, 2])
+def test_the_library_check_of_one_agents_proof_against_its_world_runs_the_team_check(corridor, agent):
+    """`crl.check(proof, world)` on one agent's proof: it assumes what the others do, so alone it is not a
+    team plan, as `crl check --program` says of the same proof in a file; the bundle's proofs check together."""
+    program, plan = corridor
+    bundle = team_proof_json(plan)
+    alone = bundle["proofs"][agent - 1]
+    assert crl.check(alone).valid  # a proof by itself
+    result = crl.check(alone, program)
+    assert not result.valid and result.message.startswith("invalid: team:"), result.message
+    assert crl.check(json.dumps(alone), program).message == result.message
+    assert _team(bundle).valid
+
+
+@pytest.mark.parametrize("agent", [1, 2])
 def test_a_proof_planned_alone_is_rejected_though_it_checks_by_itself(corridor, agent):
     program, plan = corridor
     bundle = team_proof_json(plan)
