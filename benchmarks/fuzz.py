@@ -16,17 +16,23 @@ Run from the repository root; it exits 1 when it finds anything, and keeps each 
     python benchmarks/fuzz.py --iterations 500 --seed 1
     python benchmarks/fuzz.py --iterations 40 --seed 0 --files examples/graph.crl worlds/paper.crl
 
-Standard library only; crl is imported by the child processes, never here.
+Standard library only; crl is imported by the child processes, never here. `Fuzzer(..., in_process=True)` (what
+tests/test_fuzz.py uses for most of its runs) instead calls `crl.cli.main` in this process, judged the same way:
+a fresh process costs more in imports than most runs take.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
+import io
+import os
 import json
 import random
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -151,8 +157,9 @@ def _atom(fact: dict) -> str:
 
 
 class Fuzzer:
-    def __init__(self, files: list[Path], work: Path, timeout: float, rng: random.Random):
+    def __init__(self, files: list[Path], work: Path, timeout: float, rng: random.Random, in_process: bool = False):
         self.files = files
+        self.in_process = in_process
         self.work = work
         self.timeout = timeout
         self.rng = rng
@@ -166,7 +173,8 @@ class Fuzzer:
         command = CRL + args
         self.stats.runs += 1
         try:
-            done = subprocess.run(command, cwd=self.work, capture_output=True, timeout=self.timeout)
+            done = _in_process(args, self.work, self.timeout) if self.in_process else \
+                subprocess.run(command, cwd=self.work, capture_output=True, timeout=self.timeout)
         except subprocess.TimeoutExpired:
             self.findings.append(Finding("hang", args, f"no answer within {self.timeout} s", inputs))
             return None
@@ -272,6 +280,51 @@ class Fuzzer:
                 self.proof_case()
             else:
                 self.program_case()
+
+
+class _Timeout(BaseException):
+    """Raised in the main thread when an in-process run outlives its timeout (no `except Exception` catches it)."""
+
+
+def _in_process(args: list[str], cwd: Path, timeout: float) -> subprocess.CompletedProcess:
+    """`python -m crl.cli ARGS` run by `crl.cli.main` in this process, in `cwd`, its standard streams captured as a
+    child's would be (UTF-8; stdout's errors surrogateescape, stderr's backslashreplace): what it printed, and its
+    exit code (an exception out of `main` is printed as a traceback and is exit 1, as Python's own exit would)."""
+    import traceback
+
+    from crl.cli import main
+
+    out, err = io.BytesIO(), io.BytesIO()
+    stdout = io.TextIOWrapper(out, encoding="utf-8", errors="surrogateescape", write_through=True)
+    stderr = io.TextIOWrapper(err, encoding="utf-8", errors="backslashreplace", write_through=True)
+
+    def expire(signum, frame):
+        raise _Timeout
+
+    here = os.getcwd()
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, timeout)
+    try:
+        os.chdir(cwd)
+        with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+            try:
+                code = main(list(args))
+            except SystemExit as exc:  # argparse's usage errors
+                code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+            except _Timeout:
+                raise
+            except BaseException:
+                traceback.print_exc()
+                code = 1
+            stdout.flush()
+            stderr.flush()
+    except _Timeout:
+        raise subprocess.TimeoutExpired(args, timeout) from None
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+        os.chdir(here)
+    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())
 
 
 def report(fuzzer: Fuzzer, out: Path | None, seconds: float) -> str:

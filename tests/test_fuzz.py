@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import random
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -12,14 +13,48 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 import fuzz  # noqa: E402
 
 
+FILES = [ROOT / "examples" / "graph.crl", ROOT / "worlds" / "paper.crl", ROOT / "worlds" / "lava.crl"]
+
+
 def test_a_seeded_fuzz_run_finds_nothing(tmp_path):
-    files = [ROOT / "examples" / "graph.crl", ROOT / "worlds" / "paper.crl", ROOT / "worlds" / "lava.crl"]
-    fuzzer = fuzz.Fuzzer(files, tmp_path, timeout=20.0, rng=random.Random(0))
+    # In this process (`crl.cli.main`, judged as a child's output would be): ~70 fresh processes would spend most
+    # of their time importing crl. The run below keeps a few real `python -m crl.cli` processes.
+    fuzzer = fuzz.Fuzzer(FILES, tmp_path, timeout=20.0, rng=random.Random(0), in_process=True)
     fuzzer.run(40)
     assert fuzzer.findings == [], fuzz.report(fuzzer, None, 0.0)
     # The run exercised what it claims to: every seed proof, mutants that crl refuses and some it accepts.
-    assert len(fuzzer.proofs) == len(files)
+    assert len(fuzzer.proofs) == len(FILES)
     assert fuzzer.stats.exits.get(0) and fuzzer.stats.exits.get(2)
+
+
+def test_a_few_mutants_in_fresh_processes_find_nothing(tmp_path):
+    """Real `crl` processes: their exit codes and what they print at exit, which an in-process run cannot show."""
+    fuzzer = fuzz.Fuzzer([ROOT / "worlds" / "paper.crl"], tmp_path, timeout=20.0, rng=random.Random(1))
+    fuzzer.run(3)
+    assert fuzzer.findings == [], fuzz.report(fuzzer, None, 0.0)
+    assert len(fuzzer.proofs) == 1 and fuzzer.stats.proofs_written and fuzzer.stats.exits.get(0) and \
+        fuzzer.stats.exits.get(2)
+
+
+def test_in_process_runs_are_judged_as_processes_are(tmp_path, monkeypatch):
+    """An exception out of `main` is a traceback, an argparse error its exit code, a run past its timeout a hang."""
+    import crl.cli
+
+    fuzzer = fuzz.Fuzzer([], tmp_path, timeout=0.5, rng=random.Random(0), in_process=True)
+    code, output, _ = fuzzer.crl(["run", "--no-such-option"], {})
+    assert code == 2 and "error: the following arguments are required" in output and fuzzer.findings == []
+
+    def raises(argv):
+        raise ValueError("a bug")
+
+    def hangs(argv):
+        time.sleep(5)
+
+    for main in (raises, lambda argv: 3, hangs):
+        monkeypatch.setattr(crl.cli, "main", main)
+        assert fuzzer.crl(["run", "x.crl"], {}) is None
+    assert [f.kind for f in fuzzer.findings] == ["traceback", "exit code", "hang"]
+    assert "ValueError: a bug" in fuzzer.findings[0].detail
 
 
 def test_the_judge_catches_what_it_must(tmp_path):
