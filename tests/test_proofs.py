@@ -129,7 +129,10 @@ def test_proof_height_is_the_stage_a_fact_first_appears(pair):
 
 
 def test_deep_proofs_need_no_recursion():
-    n = 100_000
+    # 20,000 steps, 20 times Python's recursion limit (which nothing raises: asserted below), so that evaluation,
+    # extraction, the JSON and the checker recursing once per step fail with RecursionError; 100,000 steps
+    # caught the same and took five times as long, most of it in the checker.
+    n = 20_000
     program = crl.parse("r(X) :- s(X). r(Y) :- r(X), e(X, Y).")
     program.add_facts("s", [(0,)])
     program.add_facts("e", [(i, i + 1) for i in range(n)])
@@ -137,6 +140,7 @@ def test_deep_proofs_need_no_recursion():
     proof = _proof(model, "r", (n,))
     assert proof.height == n + 1 and proof.steps == n + 1
     assert "valid" == crl.check(proof.to_json()).message.split(":")[0]
+    assert sys.getrecursionlimit() * 10 <= n
 
 
 # Tampering ---------------------------------------------------------------------------------------------------
