@@ -36,6 +36,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -173,7 +174,9 @@ class Fuzzer:
         command = CRL + args
         self.stats.runs += 1
         try:
-            done = _in_process(args, self.work, self.timeout) if self.in_process else \
+            # In process only on the main thread, where SIGALRM can stop a hang; elsewhere a fresh process.
+            here = self.in_process and threading.current_thread() is threading.main_thread()
+            done = _in_process(args, self.work, self.timeout) if here else \
                 subprocess.run(command, cwd=self.work, capture_output=True, timeout=self.timeout)
         except subprocess.TimeoutExpired:
             self.findings.append(Finding("hang", args, f"no answer within {self.timeout} s", inputs))
