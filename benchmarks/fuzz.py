@@ -27,8 +27,8 @@ import argparse
 import contextlib
 import copy
 import io
-import os
 import json
+import os
 import random
 import re
 import shutil
