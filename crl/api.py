@@ -1240,3 +1240,13 @@ def check_contingent(data: dict, program: Program) -> list:
         mine = program.worlds.program(world - 1, base=branch_program(base, branches[world]))
         results.append(check(proofs[entry["proof"]], mine))
     return results
+
+
+def short_lived() -> None:
+    """Declare this process short-lived, as the `crl` command is: what bulk steps build (facts read
+    from files, an evaluated model) is then frozen out of the cyclic collector's sight, so that no
+    later collection walks millions of tuples again (crl/collector.py). A long-lived program using
+    the library should not call it: a cycle among objects alive at a freeze is never collected."""
+    from crl import collector
+
+    collector.keep_built()

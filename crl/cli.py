@@ -479,8 +479,11 @@ def entry() -> None:
     file is written and closed inside `main` (crl/output.py), so only the standard streams are
     flushed here before `os._exit`. A failed flush exits 120, as Python's own exit does; a
     reader that went away is not an error, as in `main`. `main` itself returns normally, for
-    tests and programs that call it.
+    tests and programs that call it, and leaves the collector alone; only here does the process
+    declare itself short-lived (`api.short_lived`: what loading and evaluation built is frozen
+    out of the cyclic collector's sight).
     """
+    api.short_lived()
     code = main()
     for stream in (sys.stdout, sys.stderr):
         try:

@@ -13,6 +13,16 @@ reference counting frees everything there is to free.
 
 Invariant: the collector is left as it was found (a pause inside a pause keeps it off until
 the outer one ends), also when the body raises.
+
+Keeping what was built out of the collector's sight (`paused(keep=True)`, for the steps whose
+output lives on: the facts read from files, the evaluated model) is opt-in, per process
+(`keep_built`): the `crl` command opts in, the library never does. When opted in, the pause
+ends with `gc.freeze()`, which moves every object the collector tracks into its permanent
+generation, so that no later collection walks the millions of tuples again (5 million input
+facts: 0.6 s for the first collection after loading). Reference counting still frees frozen
+objects, so nothing acyclic leaks; but a cycle among objects alive at the freeze is never
+collected once it is garbage, which a short-lived command can afford and a long-lived process
+using the library (a server, a notebook) should not be made to.
 """
 
 from __future__ import annotations
@@ -22,9 +32,30 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 
+_keeping = False
+
+
+def keep_built(on: bool = True) -> None:
+    """Opt this process in (or out again): pauses with `keep=True` end by freezing what exists
+    (`gc.freeze()`), so later collections skip it. For a process that ends soon after its bulk
+    work, as the `crl` command does; see the module docstring for what a long-lived one risks.
+
+    >>> import gc
+    >>> keep_built()
+    >>> with paused(keep=True):
+    ...     built = [(i, i) for i in range(3)]
+    >>> gc.get_freeze_count() > 0
+    True
+    >>> keep_built(False); gc.unfreeze()
+    """
+    global _keeping
+    _keeping = on
+
+
 @contextmanager
-def paused() -> Iterator[None]:
-    """Run the body with the cyclic collector off, then restore it as it was.
+def paused(keep: bool = False) -> Iterator[None]:
+    """Run the body with the cyclic collector off, then restore it as it was; with `keep`, in a
+    process that opted in (`keep_built`), freeze what exists when the body ends without error.
 
     >>> import gc
     >>> with paused():
@@ -37,6 +68,8 @@ def paused() -> Iterator[None]:
     gc.disable()
     try:
         yield
+        if keep and _keeping:
+            gc.freeze()
     finally:
         if enabled:
             gc.enable()

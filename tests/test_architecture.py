@@ -32,7 +32,7 @@ ALLOWED = {
     "checker": set(),
     "envs": {"errors", "syntax", "program", "engine", "proof", "planning", "checker", "output"},
     "export": {"errors", "checker"},
-    "api": {"errors", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "output", "envs",
+    "api": {"errors", "collector", "syntax", "program", "engine", "proof", "planning", "grid", "checker", "output", "envs",
             "export"},
     "cli": {"errors", "api"},
     "__init__": {"api", "errors"},

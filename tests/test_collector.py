@@ -28,3 +28,29 @@ def test_the_pause_restores_the_collector_as_it_found_it():
         assert not gc.isenabled()  # off before, off after
     finally:
         gc.enable()
+
+
+def test_the_library_never_freezes_and_an_opted_in_process_freezes_only_what_a_kept_pause_built(tmp_path):
+    import crl
+    from crl import api
+
+    (tmp_path / "edge.tsv").write_text("1\t2\n2\t3\n", encoding="utf-8")
+    (tmp_path / "p.crl").write_text("path(X, Y) :- edge(X, Y).\n", encoding="utf-8")
+    gc.unfreeze()
+    crl.evaluate(crl.load(tmp_path / "p.crl", facts=tmp_path))
+    assert gc.get_freeze_count() == 0  # a long-lived process using the library keeps its collector whole
+    api.short_lived()  # what the crl command does
+    try:
+        with collector.paused():
+            pass
+        assert gc.get_freeze_count() == 0  # a pause whose output does not live on freezes nothing
+        with pytest.raises(KeyError):
+            with collector.paused(keep=True):
+                raise KeyError("x")
+        assert gc.get_freeze_count() == 0 and gc.isenabled()  # nor one that failed
+        model = crl.evaluate(crl.load(tmp_path / "p.crl", facts=tmp_path))
+        assert gc.get_freeze_count() > 0 and gc.isenabled()
+        assert model.facts("path") == {(1, 2), (2, 3)}
+    finally:
+        collector.keep_built(False)
+        gc.unfreeze()

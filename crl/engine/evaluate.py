@@ -91,7 +91,7 @@ def evaluate(program: Program, *, proofs: bool = True, stop_when: str | None = N
     >>> sorted(model.facts("p"))
     [(1, 2), (1, 3), (2, 3)]
     """
-    with collector.paused():
+    with collector.paused(keep=True):  # the model lives on: frozen in the crl command (crl/collector.py)
         return _evaluate(program, proofs, stop_when, goals, set(history), model_type)
 
 

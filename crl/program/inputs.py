@@ -114,7 +114,9 @@ def read_facts(path: Path, shown: str, arity: int | None, *, pred: str, span: Sp
     if arity == 0:
         raise ProgramError(f"{pred} has no arguments, and a fact file holds facts of one or more", span,
                            code="arity_mismatch", hint=f"write the fact `{pred}.` in the program instead")
-    with collector.paused():  # millions of tuples: the cyclic collector would walk them again and again
+    # Millions of tuples: the cyclic collector would walk them again and again; in the crl command
+    # they are then frozen out of its sight (crl/collector.py, `keep`).
+    with collector.paused(keep=True):
         return _decode(data, kind, path, shown, arity, pred, span, where)
 
 
