@@ -47,7 +47,6 @@ _CSV_FIELD = re.compile(r'"((?:[^"]|"")*)"(?=,|\Z)|([^,"]*)(?=,|\Z)')
 _PREDICATE = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
 # For bytes.translate: every byte but the separator and the newline, deleted (UTF-8 never encodes
 # another character with the bytes of tab, comma or newline).
-_INTEGER_BYTES = {sep: b"0123456789-\n" + sep.encode() for sep in ("\t", ",")}
 _TO_COMMAS = {sep: bytes.maketrans(b"\n" + sep.encode(), b",,") for sep in ("\t", ",")}
 _NOT_SEPARATORS = {sep: bytes(b for b in range(256) if b not in (ord(sep), ord("\n"))) for sep in ("\t", ",")}
 
@@ -142,19 +141,21 @@ def _all_integers(data: bytes, sep: str, arity: int | None) -> Rows | None:
     """The rows of a file holding integers only, every line with the same number of fields; None for
     any other file, which the careful reader then reads (and finds the line that is wrong, if any).
 
-    The file's bytes are checked at C speed (only digits, minus signs, separators and newlines; each
-    line `arity - 1` separators), then parsed as one JSON array: JSON's integers, `-?(0|[1-9][0-9]*)`,
-    are the fields of crl's integer form `-?[0-9]+` without leading zeros, of the same value, and JSON
-    refuses an empty field, `-`, `1-2` or `007`, which go to the careful reader. No string is made per
+    The file's bytes are checked at C speed (without its digits and minus signs, what is left must be
+    `arity - 1` separators and a newline, line after line), then parsed as one JSON array: JSON's
+    integers, `-?(0|[1-9][0-9]*)`, are the fields of crl's integer form `-?[0-9]+` without leading
+    zeros, of the same value, and JSON refuses an empty field, `-`, `1-2` or `007`, which go to the careful reader. No string is made per
     field. The digit limit is Python's own limit on converting text to int, set to MAX_DIGITS while
     the array is parsed.
     """
     data = data.removeprefix(b"\xef\xbb\xbf")
     if b"\r" in data:
         data = data.replace(b"\r\n", b"\n").removesuffix(b"\r")
-    if data in (b"", b"\n") or data.translate(None, _INTEGER_BYTES[sep]):
-        return None  # empty, or a byte of something other than an integer (a lone \r, a quote, a letter)
+    if data in (b"", b"\n"):
+        return None
     ends = data.endswith(b"\n")  # copies of the whole file are made only where needed, not to drop this newline
+    # What is left without the digits and minus signs must be the separators and newlines of lines of
+    # `fields` fields: any other byte (a lone \r, a quote, a letter, a space) is left too, and fails this.
     marks = data.translate(None, b"0123456789-")
     first = marks.find(b"\n")
     fields = arity if arity is not None else (len(marks) if first < 0 else first) + 1
