@@ -380,3 +380,89 @@ def test_a_blank_last_line_of_a_one_column_file_is_no_fact(tmp_path):
     text = '#input node "node.tsv"\nseen(X) :- node(X).\n'
     for content in ("0\na\n\n", "a\nb\n\n\n", "\na\n"):
         assert "" not in {v for (v,) in program(tmp_path, {"node.tsv": content}, text).facts["node"]}, content
+
+
+# CSV: the reader (column by column, or line by line once a quote is in the file) against a deliberately
+# simple RFC 4180 reader written here, character by character.
+_csv_field = st.one_of(_field, _odd, st.sampled_from(['"12"', '"a,b"', '"say ""hi"""', '""', '"x', 'a"b', '"a"b',
+                                                      '"\t"', '"-0"', '" 5"']))
+
+
+def _simple_csv(text: str, arity: int):
+    """("rows", rows), or what is wrong and the lines where the reader may report it: ("quote", lines) for a
+    quote inside an unquoted field or a quoted field not closed, ("arity", lines) for a line of another number
+    of fields, ("bad", lines) for an integer too long. A file with a quote is read line by line, so the first
+    line wrong in any way is the one; a file without, the numbers of fields first, then the values, column by
+    column (so any line with a bad field may be the one reported)."""
+    lines = text.replace("\r\n", "\n").removesuffix("\r").split("\n")
+    by_line = '"' in text
+    long_int = re.compile(r"-?[0-9]{4301,}")
+    parsed = []
+    for number, line in enumerate(lines, 1):
+        if not line:
+            continue
+        row, at = [], 0
+        while True:
+            if line[at:at + 1] == '"':
+                value, at = "", at + 1
+                while True:
+                    close = line.find('"', at)
+                    if close < 0:
+                        return "quote", {number}
+                    value += line[at:close]
+                    if line[close + 1:close + 2] == '"':
+                        value, at = value + '"', close + 2
+                        continue
+                    at = close + 1
+                    break
+                if at < len(line) and line[at] != ",":
+                    return "quote", {number}
+                row.append(("symbol", value))
+            else:
+                end = line.find(",", at)
+                end = len(line) if end < 0 else end
+                field = line[at:end]
+                if '"' in field:
+                    return "quote", {number}
+                if by_line and long_int.fullmatch(field):
+                    return "bad", {number}
+                row.append(field if long_int.fullmatch(field) else
+                           int(field) if re.fullmatch("-?[0-9]+", field) else ("symbol", field))
+                at = end
+            if at == len(line):
+                break
+            at += 1
+        if by_line and len(row) != arity:
+            return "arity", {number}
+        parsed.append((number, row))
+    wrong = [number for number, row in parsed if len(row) != arity]
+    if wrong:
+        return "arity", {wrong[0]}
+    bad = {number for number, row in parsed for v in row if type(v) is str}
+    if bad:
+        return "bad", bad
+    return "rows", {tuple(v[1] if type(v) is tuple else v for v in row) for _, row in parsed}
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 3), st.lists(st.lists(_csv_field, min_size=1, max_size=4), min_size=1, max_size=10),
+       st.integers(0, 12), st.sampled_from(["\n", "\r\n"]), st.booleans(), st.booleans())
+def test_a_csv_file_reads_as_a_simple_rfc_4180_reader_says(tmp_path_factory, arity, drawn, odd, newline, final, blank):
+    lines = [(fields * arity)[:arity] for fields in drawn]
+    if odd < len(lines):
+        lines[odd] = lines[odd] + ["extra"] if odd % 2 else lines[odd][:-1]
+    text = newline.join(",".join(line) for line in lines) + (newline if final else "")
+    if blank:
+        text = text.replace(newline, newline * 2, 1)
+    folder = tmp_path_factory.mktemp("csv")
+    (folder / "edge.csv").write_bytes(text.encode("utf-8"))
+    expected = _simple_csv(text, arity)
+    try:
+        rows = inputs.read_facts(folder / "edge.csv", "edge.csv", arity, pred="edge")
+    except crl.CrlError as exc:
+        kind = {"arity_mismatch": "arity", "bad_value": "bad"}.get(exc.code, "quote")
+        assert exc.span.source.name == "edge.csv", str(exc)
+        assert kind == expected[0] and exc.span.line in expected[1], (str(exc), expected)
+    else:
+        assert expected == ("rows", rows)
+        assert all(type(v) in (int, str) for row in rows for v in row)
