@@ -16,13 +16,16 @@ the outer one ends), also when the body raises.
 
 Keeping what was built out of the collector's sight (`paused(keep=True)`, for the steps whose
 output lives on: the facts read from files, the evaluated model) is opt-in, per process
-(`keep_built`): the `crl` command opts in, the library never does. When opted in, the pause
-ends with `gc.freeze()`, which moves every object the collector tracks into its permanent
+(`keep_built`): the `crl` command opts in, the library never does. When opted in, a pause that
+leaves at least a million new objects for the collector to track (`at_least`) ends with
+`gc.freeze()`, which moves every object the collector tracks into its permanent
 generation, so that no later collection walks the millions of tuples again (5 million input
 facts: 0.6 s for the first collection after loading). Reference counting still frees frozen
 objects, so nothing acyclic leaks; but a cycle among objects alive at the freeze is never
 collected once it is garbage, which a short-lived command can afford and a long-lived process
-using the library (a server, a notebook) should not be made to.
+using the library (a server, a notebook) should not be made to. The threshold keeps a command
+that evaluates small programs in a loop (a learner, a planner over many worlds) from freezing
+after each, so that what such a command leaks is at most its cyclic garbage at a few freezes.
 """
 
 from __future__ import annotations
@@ -32,16 +35,17 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 
-_keeping = False
+_keeping: int | None = None  # freeze after a kept pause leaving this many new tracked objects; None: never
 
 
-def keep_built(on: bool = True) -> None:
-    """Opt this process in (or out again): pauses with `keep=True` end by freezing what exists
-    (`gc.freeze()`), so later collections skip it. For a process that ends soon after its bulk
-    work, as the `crl` command does; see the module docstring for what a long-lived one risks.
+def keep_built(on: bool = True, at_least: int = 1_000_000) -> None:
+    """Opt this process in (or out again): pauses with `keep=True` that leave `at_least` new
+    objects for the collector end by freezing what exists (`gc.freeze()`), so later collections
+    skip it. For a process that ends soon after its bulk work, as the `crl` command does; see
+    the module docstring for what a long-lived one risks.
 
     >>> import gc
-    >>> keep_built()
+    >>> keep_built(at_least=0)
     >>> with paused(keep=True):
     ...     built = [(i, i) for i in range(3)]
     >>> gc.get_freeze_count() > 0
@@ -49,13 +53,14 @@ def keep_built(on: bool = True) -> None:
     >>> keep_built(False); gc.unfreeze()
     """
     global _keeping
-    _keeping = on
+    _keeping = at_least if on else None
 
 
 @contextmanager
 def paused(keep: bool = False) -> Iterator[None]:
     """Run the body with the cyclic collector off, then restore it as it was; with `keep`, in a
-    process that opted in (`keep_built`), freeze what exists when the body ends without error.
+    process that opted in (`keep_built`), freeze what exists when the body built enough and ended
+    without error.
 
     >>> import gc
     >>> with paused():
@@ -68,8 +73,8 @@ def paused(keep: bool = False) -> Iterator[None]:
     gc.disable()
     try:
         yield
-        if keep and _keeping:
-            gc.freeze()
+        if keep and _keeping is not None and gc.get_count()[0] >= _keeping:
+            gc.freeze()  # the young generation's count: tracked objects made since the last collection
     finally:
         if enabled:
             gc.enable()

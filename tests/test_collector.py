@@ -41,6 +41,13 @@ def test_the_library_never_freezes_and_an_opted_in_process_freezes_only_what_a_k
     assert gc.get_freeze_count() == 0  # a long-lived process using the library keeps its collector whole
     api.short_lived()  # what the crl command does
     try:
+        crl.evaluate(crl.load(tmp_path / "p.crl", facts=tmp_path))
+        assert gc.get_freeze_count() == 0  # a small evaluation (one of many in a loop, say) freezes nothing
+        with collector.paused(keep=True):
+            built = [(i, -i) for i in range(1_200_000)]
+        assert gc.get_freeze_count() >= len(built)  # more than a million new tuples: all frozen
+        gc.unfreeze()
+        collector.keep_built(at_least=0)
         with collector.paused():
             pass
         assert gc.get_freeze_count() == 0  # a pause whose output does not live on freezes nothing
