@@ -13,6 +13,19 @@ reference counting frees everything there is to free.
 
 Invariant: the collector is left as it was found (a pause inside a pause keeps it off until
 the outer one ends), also when the body raises.
+
+Keeping what was built out of the collector's sight (`paused(keep=True)`, for the steps whose
+output lives on: the facts read from files, the evaluated model) is opt-in, per process
+(`keep_built`): the `crl` command opts in, the library never does. When opted in, a pause that
+leaves at least a million new objects for the collector to track (`at_least`) ends with
+`gc.freeze()`, which moves every object the collector tracks into its permanent
+generation, so that no later collection walks the millions of tuples again (5 million input
+facts: 0.6 s for the first collection after loading). Reference counting still frees frozen
+objects, so nothing acyclic leaks; but a cycle among objects alive at the freeze is never
+collected once it is garbage, which a short-lived command can afford and a long-lived process
+using the library (a server, a notebook) should not be made to. The threshold keeps a command
+that evaluates small programs in a loop (a learner, a planner over many worlds) from freezing
+after each, so that what such a command leaks is at most its cyclic garbage at a few freezes.
 """
 
 from __future__ import annotations
@@ -22,9 +35,32 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 
+_keeping: int | None = None  # freeze after a kept pause leaving this many new tracked objects; None: never
+
+
+def keep_built(on: bool = True, at_least: int = 1_000_000) -> None:
+    """Opt this process in (or out again): pauses with `keep=True` that leave `at_least` new
+    objects for the collector end by freezing what exists (`gc.freeze()`), so later collections
+    skip it. For a process that ends soon after its bulk work, as the `crl` command does; see
+    the module docstring for what a long-lived one risks.
+
+    >>> import gc
+    >>> keep_built(at_least=0)
+    >>> with paused(keep=True):
+    ...     built = [(i, i) for i in range(3)]
+    >>> gc.get_freeze_count() > 0
+    True
+    >>> keep_built(False); gc.unfreeze()
+    """
+    global _keeping
+    _keeping = at_least if on else None
+
+
 @contextmanager
-def paused() -> Iterator[None]:
-    """Run the body with the cyclic collector off, then restore it as it was.
+def paused(keep: bool = False) -> Iterator[None]:
+    """Run the body with the cyclic collector off, then restore it as it was; with `keep`, in a
+    process that opted in (`keep_built`), freeze what exists when the body built enough and ended
+    without error.
 
     >>> import gc
     >>> with paused():
@@ -37,6 +73,8 @@ def paused() -> Iterator[None]:
     gc.disable()
     try:
         yield
+        if keep and _keeping is not None and gc.get_count()[0] >= _keeping:
+            gc.freeze()  # the young generation's count: tracked objects made since the last collection
     finally:
         if enabled:
             gc.enable()
