@@ -265,6 +265,8 @@ class _Store:
         # no statement relies on a table's row order (crl's order is an ORDER BY): unordered inserts and scans
         # use less memory and are faster
         self.con.execute("SET preserve_insertion_order = false")
+        # no progress bar on the terminal for a long statement (the Python client prints one by default)
+        self.con.execute("SET enable_progress_bar = false")
         self.schema = schema
         self.relations = relations
         self.loaded: set[str] = set()
@@ -277,6 +279,7 @@ class _Store:
         self.proofs: dict[str, bool] = {}  # pred -> whether its table has provenance columns
         self._ranked = -1  # how many symbols `sym_rank` ranks
         self.rules: dict[int, object] = {}
+        self._views: set[str] = set()  # the delta tables that are views (`_direct`)
         self.how = ""   # how the last stratum ran, for its reason: the driven loop (""), or the recursive CTE
 
     def close(self) -> None:
@@ -327,7 +330,7 @@ class _Store:
         except (self.duckdb.Error, _Fallback) as exc:
             for pred in preds:
                 for suffix in ("", "_d", "_n"):
-                    self.con.execute(f"DROP TABLE IF EXISTS {self.schema.table(pred)}{suffix}")
+                    self._drop(f"{self.schema.table(pred)}{suffix}")
             raise _Fallback(str(exc).splitlines()[0][:120]) from None
 
     def _iterate(self, plan: LayerSQL, preds: list[str], iteration: int, proofs: bool) -> int:
@@ -347,6 +350,8 @@ class _Store:
                     con.execute(f"INSERT INTO {target} ({', '.join(cols)}) SELECT * FROM data")
         if plan.recursive is not None:
             return self._recursive_cte(plan, preds[0], iteration)
+        if proofs and len(preds) == 1:
+            return self._direct(plan, preds[0], iteration)
         first = iteration == 0
         # the predicates whose delta is not empty: what the per-delta variants of the next iteration read
         nonempty = {pred for pred in preds if self.relations[pred].delta} if iteration else set()
@@ -377,6 +382,43 @@ class _Store:
         self._finish(plan, preds, proofs)
         return iteration
 
+    def _direct(self, plan: LayerSQL, pred: str, iteration: int) -> int:
+        """The loop of a stratum of one predicate with proofs, without copying its new facts.
+
+        Each iteration inserts its new facts straight into the table: the INSERT's SELECT ends in `DISTINCT
+        ON`'s hash aggregate, which has read every candidate, and so the table (the anti-join), before the
+        first row goes in, so it sees the table as it was before the iteration, like the staged loop above.
+        The delta the next iteration reads (`t<k>_d`) is then a view of the table's rows of that rank (the
+        rows appended last, so DuckDB's zone maps skip the rest) instead of a copy: with one statement per
+        iteration there is no other predicate whose step could read the table mid-iteration.
+        """
+        con = self.con
+        table = self.schema.table(pred)
+        first = iteration == 0
+        going = first or bool(self.relations[pred].delta)
+        while True:
+            iteration += 1
+            selects = plan.once[pred] if first else [s for _, s in plan.per_delta[pred]]
+            first = False
+            new = con.execute(f"INSERT INTO {table} " + plan.step(pred, selects, iteration)).fetchone()[0] \
+                if going and selects else 0
+            if not new:
+                break
+            if f"{table}_d" not in self._views:
+                con.execute(f"DROP TABLE IF EXISTS {table}_d")
+                self._views.add(f"{table}_d")
+            con.execute(f"CREATE OR REPLACE VIEW {table}_d AS SELECT * FROM {table} WHERE rank = {int(iteration)}")
+        self._finish(plan, [pred], True)
+        return iteration
+
+    def _drop(self, name: str) -> None:
+        """Drop the table `name`, or the view of that name `_direct` made, if there is one."""
+        if name in self._views:
+            self._views.discard(name)
+            self.con.execute(f"DROP VIEW IF EXISTS {name}")
+        else:
+            self.con.execute(f"DROP TABLE IF EXISTS {name}")
+
     def _recursive_cte(self, plan: LayerSQL, pred: str, iteration: int) -> int:
         """A linear stratum without proofs as one recursive CTE; returns the iterations before it (+1).
 
@@ -397,7 +439,7 @@ class _Store:
     def _finish(self, plan: LayerSQL, preds: list[str], proofs: bool) -> None:
         """End a stratum: its facts stay in DuckDB (`kept`) until something needs them in Python."""
         for pred in preds:
-            self.con.execute(f"DROP TABLE IF EXISTS {self.schema.table(pred)}_d")
+            self._drop(f"{self.schema.table(pred)}_d")
             self.relations[pred].delta = {}
             self.loaded.add(pred)
             self.derived[pred] = plan.subst[pred]
