@@ -625,14 +625,14 @@ def _folder(out: Path) -> None:
 
 def progress_bar(stream, label: str = ""):
     """A one-line progress bar for `compare`'s `progress`, drawn on `stream` only when it is a terminal."""
-    from crl.planning.experiment import ProgressBar
+    from crl.planning.progress import ProgressBar
 
     return ProgressBar(stream, label)
 
 
 def elapsed(stream, label: str = "", after: float = 3.0):
     """A context that shows `label: N s` on `stream`, only a terminal, once a block has run `after` seconds."""
-    from crl.planning.experiment import Elapsed
+    from crl.planning.progress import Elapsed
 
     return Elapsed(stream, label, after)
 

@@ -20,7 +20,8 @@ import pytest
 
 from crl.errors import UsageError, WorldError
 from crl.grid import MOVES, Simulator, World
-from crl.planning.experiment import ProgressBar, compare, render_table, shortest_length, table_rows, to_json
+from crl.planning.experiment import compare, render_table, shortest_length, table_rows, to_json
+from crl.planning.progress import ProgressBar
 from crl.planning.qlearning import QConfig, stable_episode, train
 
 ROOT = Path(__file__).resolve().parent.parent
