@@ -12,7 +12,8 @@ ints, strings and other tuples, dicts and lists of them) forms no reference cycl
 reference counting frees everything there is to free.
 
 Invariant: the collector is left as it was found (a pause inside a pause keeps it off until
-the outer one ends), also when the body raises.
+the outer one ends), also when the body raises. Nothing is exempt from collection: what the
+outermost pause leaves behind is only moved into the oldest generation (`_promote`).
 """
 
 from __future__ import annotations
@@ -39,4 +40,19 @@ def paused() -> Iterator[None]:
         yield
     finally:
         if enabled:
+            _promote()
             gc.enable()
+
+
+def _promote() -> None:
+    """Move every object the collector tracks into its oldest generation, without walking them.
+
+    What the body built is still in the youngest generation, and the first collection after the
+    pause would walk all of it (0.1-0.5 s after a plan's search, more than the search saves).
+    `freeze` then `unfreeze` moves the lists of tracked objects as a whole; they stay collectable,
+    by the next full collection. Left alone when someone else holds objects frozen (`gc.freeze`),
+    which `unfreeze` would release.
+    """
+    if gc.get_freeze_count() == 0:
+        gc.freeze()
+        gc.unfreeze()
