@@ -178,6 +178,7 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), throu
         picked_at[letter] = 0
         keys.append(letter)
     steps: list[Step] = []
+    rules: dict[int, str] = {}  # id(clause) -> how a step names it: a few rules serve thousands of steps
     for number, (i, prev, here) in enumerate(zip(chain[1:], path, path[1:]), start=1):
         delta = (here[0] - prev[0], here[1] - prev[1])
         move = DIRECTIONS.get(delta)
@@ -201,7 +202,9 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), throu
             reason = "reaches the goal"
         else:
             reason = "floor"
-        rule = f"{node.clause.text.strip()} ({node.clause.where})" if node.clause else "axiom"
+        rule = rules.get(id(node.clause))
+        if rule is None:
+            rule = rules[id(node.clause)] = f"{node.clause.text.strip()} ({node.clause.where})" if node.clause else "axiom"
         steps.append(Step(number, move, here, reason, i, rule, tuple(new)))
     moves = [s.move for s in steps]
     return Plan(world, True, moves=moves, path=path, keys=keys, steps=steps, proof=proof)
