@@ -183,6 +183,7 @@ def instantiate(clause: Clause, premises: list[tuple]) -> tuple[dict, tuple]:
     return dict(subst), checks
 
 
+_INLINE = {"+": "+", "-": "-", "*": "*", "band": "&", "bor": "|", "bxor": "^"}  # the same as arith's, on integers
 _SHAPES: dict[int, _Shape] = {}  # id(clause) -> its shape, while the clause lives
 
 
@@ -236,7 +237,13 @@ class _Shape:
                 return f"negate({code(term.operand)})"
             local = f"op{len(namespace)}"
             namespace[local] = arith.BINARY[term.op]
-            return f"{local}({code(term.left)}, {code(term.right)})"
+            left, right = code(term.left), code(term.right)
+            if term.op in _INLINE and left.isidentifier() and right.isidentifier():
+                # Two integers take Python's operator, as the checked one would apply it; anything
+                # else goes to the checked one, which raises as evaluation did.
+                return f"({left} {_INLINE[term.op]} {right} if type({left}) is int is type({right}) " \
+                       f"else {local}({left}, {right}))"
+            return f"{local}({left}, {right})"
 
         # The equations that bind a variable, in an order where each one's source is bound.
         pending = [c for c in comparisons if c.op == "="]
