@@ -104,10 +104,9 @@ def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], 
     scope = program.strata.cone(goals) if goals is not None else None
     # Provenance as one Derived(rule, iteration) per rule run, premises found when a proof asks
     # (Model.provenance); in full when the deltas are kept for incremental maintenance, which
-    # reads and replaces premises, and in a search stopped at a goal (`stop_when`), which runs
-    # to give that goal's proof: a plan's proof has a step per iteration, and finding each
-    # step's premises again would match its rule once more per step (most of the extraction).
-    clock = [1] if proofs and not kept and stop_when is None else None
+    # reads and replaces premises, and for a model type that asks for them (`records_premises`:
+    # the planner's, whose proof has a step per iteration, each found again by matching its rule).
+    clock = [1] if proofs and not kept and not model_type.records_premises else None
     if stop_when is not None and stop_when not in program.derived():
         raise UsageError(f"stop_when={stop_when!r} is not derived by any rule of the program",
                          hint="evaluation can stop at a predicate that rules derive, e.g. a goal")

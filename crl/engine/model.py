@@ -19,6 +19,12 @@ from crl.syntax import nodes as n
 
 
 class Model:
+    records_premises = False
+    """Set by a subclass whose derived facts evaluation records with their premises in full,
+    `(rule id, premise, ...)`, instead of one `Derived(rule id, rank)` per rule run
+    (crl/engine/evaluate.py): for a model that is evaluated for a long proof, whose every step
+    would otherwise match its rule again (`provenance`). Costs a tuple per derived fact."""
+
     def __init__(self, program: Program, relations: dict[str, Relation], *, proofs: bool, complete: bool,
                  stats=None):
         self.program = program

@@ -18,7 +18,7 @@ import time
 from dataclasses import dataclass, field
 
 from crl import collector
-from crl.engine import evaluate
+from crl.engine import Model, evaluate
 from crl.errors import UsageError, WorldError
 from crl.grid import DIRECTIONS, MOVES, Replay, Simulator, World
 from crl.program import Program
@@ -67,6 +67,14 @@ class Plan:
         return len(self.replay.invalid) if self.replay else 0
 
 
+class SearchModel(Model):
+    """The model of a plan's search: its facts keep their premises (crl/engine/model.py), since its
+    plan's proof, one step per move, is what it is evaluated for. Each state's recorded derivation is
+    its first, of least height; with the shipped dynamics, the one the compact provenance finds again."""
+
+    records_premises = True
+
+
 def world_of(program: Program) -> World:
     """The world of a program with a grid block, with what its rules block and forbid."""
     if program.world is None:
@@ -85,7 +93,7 @@ def plan(program: Program, engine: str = "python") -> Plan:
     # that every collection would walk again.
     with collector.paused():
         if engine == "python":
-            model = evaluate(program, goals=["plan_goal"], stop_when="plan_goal")
+            model = evaluate(program, goals=["plan_goal"], stop_when="plan_goal", model_type=SearchModel)
         else:
             from crl.engine import duck
 
