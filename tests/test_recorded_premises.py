@@ -27,6 +27,8 @@ def _premises_are_facts(model) -> None:
     for pred in model.program.derived():
         for args in model.facts(pred):
             prov = model.relation(pred).facts[args]
+            if prov is None:  # also an input fact
+                continue
             assert type(prov) is tuple, (pred, args, prov)  # no compact mark: the premises themselves
             atoms = rules[prov[0]].positives
             assert rules[prov[0]].head.pred == pred and len(prov) == 1 + len(atoms)
