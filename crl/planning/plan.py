@@ -18,7 +18,7 @@ import time
 from dataclasses import dataclass, field
 
 from crl import collector
-from crl.engine import evaluate
+from crl.engine import Model, evaluate
 from crl.errors import UsageError, WorldError
 from crl.grid import DIRECTIONS, MOVES, Replay, Simulator, World
 from crl.program import Program
@@ -67,6 +67,14 @@ class Plan:
         return len(self.replay.invalid) if self.replay else 0
 
 
+class SearchModel(Model):
+    """The model of a plan's search: its facts keep their premises (crl/engine/model.py), since its
+    plan's proof, one step per move, is what it is evaluated for. Each state's recorded derivation is
+    its first, of least height; with the shipped dynamics, the one the compact provenance finds again."""
+
+    records_premises = True
+
+
 def world_of(program: Program) -> World:
     """The world of a program with a grid block, with what its rules block and forbid."""
     if program.world is None:
@@ -85,7 +93,7 @@ def plan(program: Program, engine: str = "python") -> Plan:
     # that every collection would walk again.
     with collector.paused():
         if engine == "python":
-            model = evaluate(program, goals=["plan_goal"], stop_when="plan_goal")
+            model = evaluate(program, goals=["plan_goal"], stop_when="plan_goal", model_type=SearchModel)
         else:
             from crl.engine import duck
 
@@ -178,6 +186,7 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), throu
         picked_at[letter] = 0
         keys.append(letter)
     steps: list[Step] = []
+    rules: dict[int, str] = {}  # id(clause) -> how a step names it: a few rules serve thousands of steps
     for number, (i, prev, here) in enumerate(zip(chain[1:], path, path[1:]), start=1):
         delta = (here[0] - prev[0], here[1] - prev[1])
         move = DIRECTIONS.get(delta)
@@ -201,7 +210,9 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), throu
             reason = "reaches the goal"
         else:
             reason = "floor"
-        rule = f"{node.clause.text.strip()} ({node.clause.where})" if node.clause else "axiom"
+        rule = rules.get(id(node.clause))
+        if rule is None:
+            rule = rules[id(node.clause)] = f"{node.clause.text.strip()} ({node.clause.where})" if node.clause else "axiom"
         steps.append(Step(number, move, here, reason, i, rule, tuple(new)))
     moves = [s.move for s in steps]
     return Plan(world, True, moves=moves, path=path, keys=keys, steps=steps, proof=proof)
