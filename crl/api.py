@@ -231,15 +231,19 @@ def _one_world(program: Program, hint: str) -> None:
 # The commands of the `crl` tool, as functions: each takes what its command line names and gives back text or
 # data; crl/cli.py only parses arguments, calls these, writes the result with `write` and picks the exit code.
 
-STAGES = ("ast", "clauses", "strata", "joins", "sql")
+STAGES = ("ast", "clauses", "strata", "joins", "sql", "magic")
 
 
-def show(stage: str, paths, *, code: bool = False, engine: str | None = None) -> str:
+def show(stage: str, paths, *, code: bool = False, engine: str | None = None, goal: str | None = None) -> str:
     """What one stage made of the program in `paths`: ast, clauses, strata or joins (`code`: with the
     generated Python of every join), or sql (what each stratum becomes on DuckDB), as the lines `crl show`
-    prints. With `engine`, strata also says which engine each stratum gets and why."""
+    prints. With `engine`, strata also says which engine each stratum gets and why. magic: the program
+    `crl prove` evaluates first for `goal` (';'-separated goals), its magic-set transformation."""
     if stage not in STAGES:
         raise UsageError(f"no stage {stage!r}; the stages are {', '.join(STAGES)}")
+    if (stage == "magic") != (goal is not None):
+        raise UsageError("magic shows the transformation for a goal, and only magic takes one",
+                         hint="crl show magic 'path(1, X)' FILE.crl")
     if code and stage != "joins":
         raise UsageError(f"--code prints the generated Python of joins, not of {stage}",
                          hint="use `crl show joins --code FILE.crl`")
@@ -260,6 +264,16 @@ def show(stage: str, paths, *, code: bool = False, engine: str | None = None) ->
         facts = sum(len(rows) for rows in program.facts.values())
         lines.append(f"% {plural(len(program.rules), 'rule')}, {plural(facts, 'input fact')} in "
                      f"{plural(len(program.facts), 'relation')}")
+    elif stage == "magic":
+        from crl.program.magic import transform
+        from crl.program.query import goal_atom
+
+        atoms = [goal_atom(g) for g in goal.split(";") if g.strip()]
+        if not atoms:
+            raise UsageError("no goal given", hint="name an atom, e.g. 'path(a, d)'")
+        for atom in atoms:
+            check_atom(program, atom, "goal")
+        return transform(program, atoms).text()
     elif stage == "sql":
         from crl.engine import duck
 
@@ -434,6 +448,7 @@ class Proved:
     proofs: list                    # the proofs, smallest first; one for a chain
     chain: object = None            # the `ChainProof` of several goals, else None
     every: bool = False
+    evaluation: str = ""            # how the model was evaluated: goal-directed or full, and why
     verdict = "every"               # a program with possible worlds: `WorldsProved.verdict`
 
     def to_json(self) -> dict:
@@ -464,9 +479,13 @@ class Proved:
         return f"proved {first.goal.fact}: {plural(first.steps, 'step')}, {plural(first.axioms, 'axiom')}{more}"
 
 
-def prove(program: Program, goals: str, *, every: bool = False, engine: str = "python") -> Proved:
+def prove(program: Program, goals: str, *, every: bool = False, engine: str = "python", full: bool = False) -> Proved:
     """Prove `goals` from `program`: one atom (`every`: each of its answers), or several separated
     by ';', proved in order as one proof in which each reuses what the earlier ones established.
+
+    A goal with a constant is proved goal-directed: only the facts its proofs can need are derived
+    (docs/performance.md, "Goal-directed proofs"); the proofs are those full evaluation gives, of
+    least height. `full` evaluates the goals' whole cone instead; `Proved.evaluation` says which ran.
 
     Raises `CrlError` with code `not_derivable` when a goal has no answer.
     """
@@ -488,11 +507,36 @@ def prove(program: Program, goals: str, *, every: bool = False, engine: str = "p
     if every and len(texts) > 1:
         raise UsageError("--all proves every answer of one goal, not of a chain of goals",
                          hint="drop --all, or name one goal")
-    model = evaluate(program, goals=[atom.pred for atom in atoms], engine=engine)
+    model, how = _goal_model(program, atoms, engine, full)
     if len(texts) > 1:
         chain = prove_chain(model, texts)
-        return Proved([chain.proof], chain)
-    return Proved(_prove(model, texts[0], every=every), every=every)
+        return Proved([chain.proof], chain, evaluation=how)
+    return Proved(_prove(model, texts[0], every=every), every=every, evaluation=how)
+
+
+def _goal_model(program: Program, atoms, engine: str, full: bool):
+    """The model `prove` reads its proofs off, and how it was evaluated (`Proved.evaluation`).
+
+    Goal-directed unless `full`: the magic-set transformation of the goals' cone (crl/program/magic.py)
+    runs without proofs, and its relevant facts are the only ones the program derives with proofs.
+    It needs a goal with a constant and the Python engine; an evaluation error in the transformed
+    program (an arithmetic fault its different join order met) falls back to full evaluation."""
+    from crl.errors import EvaluationError
+    from crl.program.magic import transform
+
+    goals = [atom.pred for atom in atoms]
+    if full:
+        return evaluate(program, goals=goals, engine=engine), "full evaluation: asked for"
+    if engine != "python":
+        return evaluate(program, goals=goals, engine=engine), f"full evaluation: the {engine} engine"
+    magic = transform(program, atoms)
+    if magic.program is None:
+        return evaluate(program, goals=goals), magic.describe()
+    try:
+        keep = magic.relevant(_evaluate(magic.program, proofs=False))
+    except EvaluationError as exc:
+        return evaluate(program, goals=goals), f"full evaluation: the transformed program met {exc.code}"
+    return _evaluate(program, goals=goals, keep=keep, model_type=Model), magic.describe()
 
 
 def plan_via(program: Program, subgoals: str):

@@ -68,7 +68,12 @@ def cmd_run(args) -> int:
 
 
 def cmd_show(args) -> int:
-    api.write(None, api.show(args.stage, args.files, code=args.code, engine=args.engine))
+    files, goal = args.files, None
+    if args.stage == "magic":  # crl show magic GOAL FILE.crl...
+        if len(files) < 2:
+            raise UsageError("crl show magic needs a goal and a file", hint="crl show magic 'path(1, X)' FILE.crl")
+        goal, files = files[0], files[1:]
+    api.write(None, api.show(args.stage, files, code=args.code, engine=args.engine, goal=goal))
     return 0
 
 
@@ -84,7 +89,7 @@ def cmd_prove(args) -> int:
         raise UsageError("--coq exports one proof, not every answer's", hint="drop --all, or name one answer")
     program = _load(args.files, args.facts)
     try:
-        proved = api.prove(program, args.goal, every=args.all, engine=args.engine)
+        proved = api.prove(program, args.goal, every=args.all, engine=args.engine, full=args.full)
     except CrlError as exc:
         if args.certify and exc.code == "not_derivable":
             api.write(output, json.dumps(api.certify_not_derivable(program, args.goal)) + "\n")
@@ -305,7 +310,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     show = sub.add_parser("show", help="print what a stage made of a program",
                           description="Print one stage's output: ast (parsed items), clauses (after lowering), "
-                                      "strata (evaluation layers), joins (the join order of every rule variant).")
+                                      "strata (evaluation layers), joins (the join order of every rule variant), "
+                                      "magic GOAL (what crl prove derives first for a goal with a constant).")
     show.add_argument("stage", choices=list(api.STAGES))
     show.add_argument("files", nargs="+", metavar="FILE.crl")
     show.add_argument("--code", action="store_true", help="with joins: also print the generated Python")
@@ -329,6 +335,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "that to -o FILE (docs/proof-format.md, Certificates)")
     prove.add_argument("--facts", metavar="DIR", help="also read the facts of each predicate from DIR/PRED.tsv, "
                        "PRED.csv or PRED.parquet")
+    prove.add_argument("--full", action="store_true", help="evaluate the goal's whole cone; by default a goal with "
+                       "a constant derives only the facts its proofs can need (crl show magic GOAL FILE)")
     _engine_option(prove)
     prove.set_defaults(handler=cmd_prove)
 

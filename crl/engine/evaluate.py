@@ -74,7 +74,7 @@ def compile_layer(program: Program, layer, relations: dict[str, Relation], proof
 
 
 def evaluate(program: Program, *, proofs: bool = True, stop_when: str | None = None, goals=None,
-             history=(), model_type: type[Model] = Model) -> Model:
+             history=(), model_type: type[Model] = Model, keep: dict[str, set] | None = None) -> Model:
     """The model of `program` (its perfect model), with provenance unless `proofs=False`.
 
     `stop_when`: a predicate name; evaluation stops after the first iteration that derives a
@@ -85,6 +85,9 @@ def evaluate(program: Program, *, proofs: bool = True, stop_when: str | None = N
     `history`: predicate names whose per-iteration deltas are kept in `model.history` (the
     facts each iteration first derived, with their provenance): incremental maintenance
     (maintain.py) reads every fact's rank off them.
+    `keep`: predicate -> the only tuples of it to derive; any other is dropped before it enters the
+    delta (goal-directed proofs, crl/program/magic.py: a kept fact's premises are all kept, so its
+    rank and recorded derivation are those of the full model).
 
     >>> from crl.program import Program
     >>> model = evaluate(Program.from_text("e(1,2). e(2,3). p(X,Y) :- e(X,Y). p(X,Z) :- p(X,Y), e(Y,Z)."))
@@ -92,10 +95,10 @@ def evaluate(program: Program, *, proofs: bool = True, stop_when: str | None = N
     [(1, 2), (1, 3), (2, 3)]
     """
     with collector.paused():
-        return _evaluate(program, proofs, stop_when, goals, set(history), model_type)
+        return _evaluate(program, proofs, stop_when, goals, set(history), model_type, keep or {})
 
 
-def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], model_type) -> Model:
+def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], model_type, keep) -> Model:
     started = time.perf_counter()
     relations = make_relations(program)
     history: dict[str, list[dict]] = {}
@@ -121,12 +124,14 @@ def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], 
         mine = [relations[p] for p in sorted(layer.predicates) if scope is None or p in scope]
         growing = _growing(layer.rules, {rel.name for rel in mine})
         recorded = [rel for rel in mine if rel.name in kept]
+        filtered = [(rel, keep[rel.name]) for rel in mine if rel.name in keep]
         before = sum(len(r) for r in mine)
         if clock is not None:
             clock[0] = 1
         for compiled in once:
             compiled.run()
         iteration = 1
+        _drop_unkept(filtered)
         changed = _advance(mine)
         _check_sizes(growing, relations)
         for rel in recorded:
@@ -143,6 +148,7 @@ def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], 
             for rel, earlier, run in runs:
                 if rel.delta and (not earlier or _all_have_old(earlier)):
                     run()
+            _drop_unkept(filtered)
             changed = _advance(mine)
             if growing:
                 _check_sizes(growing, relations)
@@ -239,6 +245,15 @@ def _check_sizes(growing: dict[str, list[Clause]], relations: dict[str, Relation
                                           code="integer_too_large",
                                           hint=f"integers have at most {MAX_DIGITS} digits (docs/language.md); "
                                                "bound the recursion, e.g. with a counter and X < N")
+
+
+def _drop_unkept(filtered: list[tuple[Relation, set]]) -> None:
+    """Drop each new tuple not in its relation's kept set, before `advance` makes it the delta."""
+    for rel, allowed in filtered:
+        new = rel.new
+        if new:
+            for row in [row for row in new if row not in allowed]:
+                del new[row]
 
 
 def _advance(relations: list[Relation]) -> bool:
