@@ -195,8 +195,8 @@ class _Builder:
                 self.out.append(replace(clause, id=len(self.out)))
         used = {lit.pred if isinstance(lit, n.Atom) else lit.atom.pred
                 for clause in self.out for lit in clause.body if not isinstance(lit, n.Comparison)}
-        produced = {clause.head.pred for clause in self.out}
-        for pred in used - produced:
+        produced = {clause.head.pred for clause in self.out}  # a predicate evaluated in full keeps its facts too
+        for pred in used | produced:
             if pred in self.program.facts:
                 facts[pred] = self.program.facts[pred]
         adorned: dict[str, list[str]] = {}
