@@ -216,6 +216,24 @@ def test_without_a_constant_or_on_another_engine_it_evaluates_in_full():
     assert api.prove(parsed, "path(1, 0)", engine="duckdb").evaluation == "full evaluation: the duckdb engine"
 
 
+def test_too_many_binding_patterns_fall_back_to_full_evaluation():
+    from crl.program import magic
+
+    # r's arguments rotate and a constant joins at each step: every pattern of bound positions is reachable.
+    text = "e(1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11).\n" + "r(A, B, C, D, E, F, G, H, I, J, K) :- e(A, B, C, D, E, F, G, H, I, J, K).\n"
+    text += "r(A, B, C, D, E, F, G, H, I, J, K) :- r(B, C, D, E, F, G, H, I, J, K, A).\n"
+    text += "r(A, B, C, D, E, F, G, H, I, J, K) :- r(A, B, C, D, E, F, G, H, I, J, Z), e(_, _, _, _, _, _, _, _, _, _, Z), K = 1.\n"
+    parsed = crl.parse(text)
+    got = transform(parsed, [goal_atom("r(1, X, Y, Z, A, B, C, D, E, F, G)")])
+    assert got.program is not None and len(got.adorned["r"]) > 11
+    old, magic.MAX_PATTERNS = magic.MAX_PATTERNS, 5
+    try:
+        assert "binding patterns" in transform(parsed, [goal_atom("r(1, X, Y, Z, A, B, C, D, E, F, G)")]).reason
+        assert _proves_like_full(text, "r(1, X, Y, Z, A, B, C, D, E, F, G)").evaluation.startswith("full evaluation")
+    finally:
+        magic.MAX_PATTERNS = old
+
+
 def test_the_command_line_shows_the_transformation_and_proves_either_way(tmp_path, capsys):
     program = tmp_path / "tc.crl"
     program.write_text(TC)

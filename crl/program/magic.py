@@ -30,6 +30,9 @@ Scope: a derived predicate the cone negates, and everything it depends on, is ev
 transformed program stays stratified (`Magic.full`). A goal without a constant gains nothing
 (`Magic.reason` says why no transformation was made).
 
+Limits: at most `MAX_PATTERNS` adorned predicates (beyond, `transform` declines and `crl prove`
+evaluates in full), so a hostile program cannot make the transformation exponential.
+
 Invariant: every clause of `Magic.program` is safe (checked with `check_safety` as it is made);
 the names it adds (`p_bf`, `magic_p_bf`) are fresh: a name the program uses gets `_` appended.
 """
@@ -124,7 +127,17 @@ def transform(program: Program, goals) -> Magic:
     for pred, _, _ in seeds:
         if pred in full:
             return Magic(None, reason=f"the goal's predicate {pred} is {full[pred]}")
-    return _Builder(program, rules, derived, full).build(seeds)
+    try:
+        return _Builder(program, rules, derived, full).build(seeds)
+    except _TooMany:
+        return Magic(None, reason=f"the goal's rules ask for more than {MAX_PATTERNS} binding patterns")
+
+
+MAX_PATTERNS = 1000  # adorned predicates; a program whose arguments permute can reach 2**arity of each
+
+
+class _TooMany(Exception):
+    pass
 
 
 def _full(program: Program, rules: list[Clause], derived: set[str]) -> dict[str, str]:
@@ -161,6 +174,8 @@ class _Builder:
     def adorn(self, pred: str, pattern: str) -> tuple[str, str]:
         key = (pred, pattern)
         if key not in self.names:
+            if len(self.names) >= MAX_PATTERNS:
+                raise _TooMany
             arity = self.program.arities[pred][0]
             suffix = pattern or "0"
             self.names[key] = (self.fresh(f"{pred}_{suffix}", arity),
