@@ -55,11 +55,15 @@ def _relevant_model(parsed, atom):
 
 
 def _check_goal_directed(text: str, goal: str, stages: dict | None = None):
-    """The checks on the relevant facts; False when the transformed program met an arithmetic fault (a goal's
-    constant of the wrong type reaching a comparison), on which `crl prove` evaluates in full."""
+    """The checks on the relevant facts; False when there are none to make: no transformation (the goal's rules
+    ask for every fact of its predicate) or an arithmetic fault in the transformed program (a goal's constant of
+    the wrong type reaching a comparison), on both of which `crl prove` evaluates in full."""
     parsed = crl.parse(text, "generated.crl")
     full = crl.evaluate(parsed)
     atom = goal_atom(goal)
+    if transform(parsed, [atom]).program is None:  # the goal's rules ask for all of its predicate
+        assert api.prove(parsed, goal).evaluation.startswith("full evaluation") if full.matching(atom) else True
+        return parsed, full, False
     try:
         magic, keep, kept = _relevant_model(parsed, atom)
     except EvaluationError as exc:
@@ -178,13 +182,15 @@ def test_comparisons_wait_for_their_inputs_and_head_arithmetic_is_tested():
     next(X, Y) :- Y = X + 1, Y != 3, n(X), step(X, Y).
     far(X, Y) :- next(X, Y).
     far(X, Z) :- far(X, Y), Y < 5, next(Y, Z).
+    succ(X, X + 1) :- step(X, _).
     """
-    for goal in ("n(4)", "far(0, X)", "far(X, 4)", "next(1, 2)", "far(0, 2)"):
+    for goal in ("n(4)", "far(0, X)", "far(X, 4)", "next(1, 2)", "far(0, 2)", "succ(X, 3)"):
         _proves_like_full(text, goal, every=True)
-    magic = transform(crl.parse(text), [goal_atom("n(4)")])
-    assert "V0 = K + 1" in magic.text()
-    with pytest.raises(UsageError, match="not derivable"):
-        api.prove(crl.parse(text), "far(2, 4)")
+    magic = transform(crl.parse(text), [goal_atom("succ(X, 3)")])
+    assert "succ_fb(X, X + 1) :- magic_succ_fb(V0), step(X, _1), V0 = X + 1." in magic.text()
+    for goal in ("far(2, 4)", "succ(X, a)"):
+        with pytest.raises(UsageError, match="not derivable"):
+            api.prove(crl.parse(text), goal)
 
 
 def test_input_facts_of_a_derived_predicate_and_chains_of_goals():
@@ -208,10 +214,12 @@ def test_fresh_names_do_not_clash_with_the_program_s():
 
 def test_without_a_constant_or_on_another_engine_it_evaluates_in_full():
     parsed = crl.parse(TC)
+    assert api.prove(parsed, "path(X, 0)").evaluation == \
+        "full evaluation: the rules of path ask for every path fact (path_ff): nothing to leave out"
     assert api.prove(parsed, "path(X, Y)").evaluation == "full evaluation: the goal path(X, Y) has no constant"
     assert transform(parsed, [goal_atom("edge(1, X)")]).reason == "edge is an input predicate, nothing to derive"
     assert api.prove(parsed, "path(X, Y); path(1, Y)").evaluation.startswith("full evaluation")
-    assert api.prove(parsed, "path(X, 0); path(1, Y)").evaluation == "goal-directed"
+    assert api.prove(parsed, "path(2, 0); path(1, Y)").evaluation == "goal-directed"
     pytest.importorskip("duckdb")
     assert api.prove(parsed, "path(1, 0)", engine="duckdb").evaluation == "full evaluation: the duckdb engine"
 
@@ -223,13 +231,14 @@ def test_too_many_binding_patterns_fall_back_to_full_evaluation():
     text = "e(1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11).\n" + "r(A, B, C, D, E, F, G, H, I, J, K) :- e(A, B, C, D, E, F, G, H, I, J, K).\n"
     text += "r(A, B, C, D, E, F, G, H, I, J, K) :- r(B, C, D, E, F, G, H, I, J, K, A).\n"
     text += "r(A, B, C, D, E, F, G, H, I, J, K) :- r(A, B, C, D, E, F, G, H, I, J, Z), e(_, _, _, _, _, _, _, _, _, _, Z), K = 1.\n"
+    text += "top(A) :- r(A, B, C, D, E, F, G, H, I, J, K).\n"
     parsed = crl.parse(text)
-    got = transform(parsed, [goal_atom("r(1, X, Y, Z, A, B, C, D, E, F, G)")])
+    got = transform(parsed, [goal_atom("top(1)")])
     assert got.program is not None and len(got.adorned["r"]) > 11
     old, magic.MAX_PATTERNS = magic.MAX_PATTERNS, 5
     try:
-        assert "binding patterns" in transform(parsed, [goal_atom("r(1, X, Y, Z, A, B, C, D, E, F, G)")]).reason
-        assert _proves_like_full(text, "r(1, X, Y, Z, A, B, C, D, E, F, G)").evaluation.startswith("full evaluation")
+        assert "binding patterns" in transform(parsed, [goal_atom("top(1)")]).reason
+        assert _proves_like_full(text, "top(1)").evaluation.startswith("full evaluation")
     finally:
         magic.MAX_PATTERNS = old
 

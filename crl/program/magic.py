@@ -27,8 +27,10 @@ iteration the full model does, so its recorded derivation has the same, least, h
 
 Scope: a derived predicate the cone negates, and everything it depends on, is evaluated in full
 (a negated atom needs the whole closed world); it keeps its name and its rules, and the
-transformed program stays stratified (`Magic.full`). A goal without a constant gains nothing
-(`Magic.reason` says why no transformation was made).
+transformed program stays stratified (`Magic.full`). A goal without a constant gains nothing, nor
+does one whose rules ask for its predicate with nothing bound (`path(X, 0)` on
+`path(X, Z) :- path(X, Y), edge(Y, Z).` asks for every `path(X, Y)`): then no transformation is
+made, and `Magic.reason` says why.
 
 Limits: at most `MAX_PATTERNS` adorned predicates (beyond, `transform` declines and `crl prove`
 evaluates in full), so a hostile program cannot make the transformation exponential.
@@ -131,6 +133,8 @@ def transform(program: Program, goals) -> Magic:
         return _Builder(program, rules, derived, full).build(seeds)
     except _TooMany:
         return Magic(None, reason=f"the goal's rules ask for more than {MAX_PATTERNS} binding patterns")
+    except _Everything as everything:
+        return Magic(None, reason=str(everything))
 
 
 MAX_PATTERNS = 1000  # adorned predicates; a program whose arguments permute can reach 2**arity of each
@@ -138,6 +142,11 @@ MAX_PATTERNS = 1000  # adorned predicates; a program whose arguments permute can
 
 class _TooMany(Exception):
     pass
+
+
+class _Everything(Exception):
+    """The goal's predicate is asked for with no argument bound: its whole cone is relevant, and
+    the transformation would only add the cost of finding that out."""
 
 
 def _full(program: Program, rules: list[Clause], derived: set[str]) -> dict[str, str]:
@@ -215,7 +224,9 @@ class _Builder:
             if pred in self.program.facts:
                 facts[pred] = self.program.facts[pred]
         adorned: dict[str, list[str]] = {}
-        for (pred, _), (name, _) in self.names.items():
+        for (pred, pattern), (name, _) in self.names.items():
+            if "b" not in pattern and pred in {goal for goal, _, _ in seeds} and pattern:
+                raise _Everything(f"the rules of {pred} ask for every {pred} fact ({name}): nothing to leave out")
             adorned.setdefault(pred, []).append(name)
         magic_program = Program(self.out, facts, [], self.arities, source=self.program.source)
         return Magic(magic_program, adorned, dict(self.full), seeds=seeded)
