@@ -443,3 +443,41 @@ def test_lookups_in_big_tables_by_block_or_by_key(monkeypatch, block):
                         'path(X, Y) :- e(X, Y). path(X, Z) :- path(X, Y), e(Y, Z). t(X, Y, X) :- path(X, Y).')
     for proofs in (True, False):
         assert assert_kept_like_python(program, proofs) == 2
+
+
+def test_auto_moving_late_records_pythons_compact_provenance_and_its_proofs_check():
+    # Python evaluates the first iterations of the stratum with one Derived(rule, iteration) per rule run, as the
+    # Python engine does; once the stratum has moved and its relation is back in Python, a premise DuckDB derived
+    # (DEFERRED) ranks after every fact Python derived, so a proof of a Python-derived fact never uses one
+    from crl.engine.relation import Derived
+
+    moved = []
+
+    @settings(max_examples=60, derandomize=True, database=None, deadline=None)
+    @given(st.lists(st.tuples(st.integers(0, 9), st.integers(0, 9)), min_size=12, max_size=30),
+           st.integers(1, 4), st.sampled_from(["p(X, Y), e(Y, Z)", "e(Y, Z), p(X, Y)"]))
+    def check(edges, extra, body):
+        threshold = len(set(edges)) + extra  # more than the first iteration derives: a later one moves it
+        # (with e first, looking for a fact's premises meets the facts DuckDB derived before Python's)
+        program = crl.parse("".join(f"e({a}, {b}). " for a, b in edges) + f"p(X, Y) :- e(X, Y). p(X, Z) :- {body}.")
+        python = crl.evaluate(program)
+        old = duck.AUTO_DELTA
+        duck.AUTO_DELTA = threshold
+        try:
+            model = crl.evaluate(program, engine="auto")
+        finally:
+            duck.AUTO_DELTA = old
+        held = dict(model._relations["p"].facts)  # what Python derived before the stratum moved, if it did
+        assert all(type(prov) is Derived for prov in held.values()), held
+        note(model.engines)
+        if model.engines[0][1] == "duckdb":
+            moved.append(max((prov.rank for prov in held.values()), default=0))
+        assert set(model.relation("p").facts) == python.facts("p")  # moves a kept relation back
+        for args in sorted(python.facts("p")):
+            fact = format_fact("p", args)
+            proof = model.proof(fact)
+            assert crl.check(proof.to_json()).valid, fact
+            assert proof.height == python.proof(fact).height, fact
+
+    check()
+    assert moved and max(moved) >= 2, moved  # fails if no stratum moves after Python ran two iterations or more

@@ -64,6 +64,9 @@ class _Deferred:
     """The provenance of a fact derived in DuckDB, not yet fetched: the model resolves it on demand."""
 
     __slots__ = ()
+    # DuckDB derived it after every fact Python derived in its stratum (a stratum moves to DuckDB, never back):
+    # the rank Model._premises compares a premise's with
+    rank = float("inf")
 
     def __repr__(self) -> str:
         return "DEFERRED"
@@ -210,7 +213,9 @@ class _Evaluation:
         if self.store is not None:  # Python reads the facts of lower strata in its relations
             for pred in sorted(_reads(layer) & self.store.kept):
                 self.store.materialize(pred)
-        once, per_delta = compile_layer(self.program, layer, self.relations, self.proofs, self.scope)
+        # provenance as the Python engine records it: one Derived(rule, iteration) per rule run, not a tuple a fact
+        clock = [1] if self.proofs else None
+        once, per_delta = compile_layer(self.program, layer, self.relations, self.proofs, self.scope, clock)
         growing = _growing(layer.rules, names)
         for compiled in once:
             compiled.run()
@@ -231,6 +236,8 @@ class _Evaluation:
                     why = f"{why}; DuckDB raised ({fault}), so stayed in Python"
                     may_move = False
             iteration += 1
+            if clock is not None:
+                clock[0] = iteration
             for rel, compiled in per_delta:
                 if rel.delta:
                     compiled.run()
@@ -730,9 +737,10 @@ class _Kept:
                 found = self._fetched[(pred, args)] = self.store.provenance(pred, args)
             return found
         prov = super().provenance(pred, args)
-        if prov is DEFERRED:
-            prov = self.store.provenance(pred, args)
-            self._relations[pred].facts[args] = prov
+        if prov is DEFERRED:  # read once and kept aside: the fact stays DEFERRED, which ranks it (`_Deferred.rank`)
+            prov = self._fetched.get((pred, args))
+            if prov is None:
+                prov = self._fetched[(pred, args)] = self.store.provenance(pred, args)
         return prov
 
     def matching(self, atom) -> list[tuple]:
