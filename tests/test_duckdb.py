@@ -481,3 +481,26 @@ def test_auto_moving_late_records_pythons_compact_provenance_and_its_proofs_chec
 
     check()
     assert moved and max(moved) >= 2, moved  # fails if no stratum moves after Python ran two iterations or more
+
+
+def test_auto_with_proofs_reads_the_columns_only_when_a_stratum_would_move(monkeypatch):
+    """The column kinds cost a pass over every input fact (seconds at millions): `auto` with proofs starts every
+    stratum in Python, so it asks what the columns hold only when an iteration is big enough to move; a stratum
+    SQL cannot take then stays in Python and says why."""
+    from crl.engine import sql
+
+    def chain(extra: str = ""):
+        return crl.parse("".join(f"e({i}, {i + 1}).\n" for i in range(30)) + extra +
+                         "p(X, Y) :- e(X, Y).\np(X, Z) :- p(X, Y), e(Y, Z).\n")
+
+    calls = []
+    real = sql.column_types
+    monkeypatch.setattr(sql, "column_types", lambda program: calls.append(1) or real(program))
+    assert crl.evaluate(chain(), engine="auto").engines[0][1] == "python" and calls == []
+    monkeypatch.setattr(duck, "AUTO_DELTA", 5)
+    moved = crl.evaluate(chain(), engine="auto")
+    assert moved.engines[0][1] == "duckdb" and calls == [1], moved.engines
+    huge = chain(f"e(100, {2 ** 70}).\n")
+    stayed = crl.evaluate(huge, engine="auto")
+    assert stayed.engines[0][1] == "python" and "beyond 64 bits" in stayed.engines[0][2], stayed.engines
+    assert stayed.facts("p") == crl.evaluate(huge).facts("p")

@@ -32,6 +32,7 @@ is capped at `MEMORY_LIMIT`; past it, it spills to a temporary directory the sto
 
 from __future__ import annotations
 
+import functools
 import shutil
 import tempfile
 import time
@@ -149,10 +150,15 @@ class _Evaluation:
         self.proofs = proofs
         self.stop_when = stop_when
         self.scope = program.strata.cone(goals) if goals is not None else None
-        self.schema = sql.column_types(program)
         self.relations = make_relations(program)
         self.store: _Store | None = None
         self.engines: list[tuple[int, str, str]] = []
+
+    @functools.cached_property
+    def schema(self) -> sql.Schema:
+        """Every column's kind: a pass over every input fact (seconds for millions), so made only when a
+        stratum may go to DuckDB: not for `auto` with proofs until an iteration is big enough to move."""
+        return sql.column_types(self.program)
 
     def run(self, model_type):
         started = time.perf_counter()
@@ -169,8 +175,11 @@ class _Evaluation:
             stats.layers.append(layer_stats)
             mine = [self.relations[p] for p in sorted(layer.predicates) if self.scope is None or p in self.scope]
             before = sum(len(r) for r in mine)
-            start, why = choose(self.program, layer, self.schema, self.engine, self.stop_when)
-            may_move = start == "auto"
+            if self._later(layer):  # starts in Python; whether DuckDB can take it is asked when it would move
+                start, why, may_move = "python", f"auto: {AUTO_RULE}", True
+            else:
+                start, why = choose(self.program, layer, self.schema, self.engine, self.stop_when)
+                may_move = start == "auto"
             if start == "auto":
                 read = sum(self._size(p) for p in _reads(layer))
                 cte = not self.proofs and read >= AUTO_INPUT and \
@@ -227,6 +236,10 @@ class _Evaluation:
             if stops_here and self.relations[self.stop_when].facts:
                 return ("python", why), iteration, False
             derived = sum(len(rel.delta) for rel in mine)
+            if may_move and derived >= AUTO_DELTA and self._later(layer):
+                can, reason = choose(self.program, layer, self.schema, self.engine, self.stop_when)
+                if can != "auto":  # SQL cannot take it: it stays, and says why
+                    why, may_move = f"auto: {reason}", False
             if may_move and derived >= AUTO_DELTA:
                 try:
                     total = self._duck(layer, mine, iteration)
@@ -244,6 +257,12 @@ class _Evaluation:
             changed = _advance(mine)
             _check_sizes(growing, self.relations)
         return ("python", why), iteration, True
+
+    def _later(self, layer) -> bool:
+        """Whether `auto` puts `layer` in Python whatever its columns hold: with proofs every stratum starts
+        there (`choose` would only add why DuckDB cannot take it, which matters when it would move)."""
+        return self.engine == "auto" and self.proofs and not (self.stop_when is not None
+                                                               and self.stop_when in layer.predicates)
 
     def _duck(self, layer, mine, iteration: int) -> int:
         """Evaluate the rest of a stratum on DuckDB from iteration `iteration` (0: from scratch)."""
