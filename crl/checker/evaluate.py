@@ -54,20 +54,75 @@ class Relation:
     def lookup(self, pattern: tuple) -> list:
         """The tuples equal to `pattern` at every position where it is not None (and of its arity)."""
         positions = tuple(i for i, v in enumerate(pattern) if v is not None)
-        if len(positions) == len(pattern):
-            return [pattern] if pattern in self.tuples else []
-        index = self._indexes.get((len(pattern), positions))
+        return self.select(len(pattern), positions, tuple(pattern[i] for i in positions))
+
+    def select(self, arity: int, positions: tuple, key: tuple) -> list:
+        """The tuples of `arity` whose values at `positions` (increasing) are `key`."""
+        if len(positions) == arity:
+            return [key] if key in self.tuples else []
+        index = self._indexes.get((arity, positions))
         if index is None:
-            index = self._indexes[(len(pattern), positions)] = {}
+            index = self._indexes[(arity, positions)] = {}
             for t in self.tuples:
-                if len(t) == len(pattern):
+                if len(t) == arity:
                     index.setdefault(tuple(t[i] for i in positions), []).append(t)
-        return index.get(tuple(pattern[i] for i in positions), [])
+        return index.get(key, [])
 
     def find(self, args: tuple, subst: dict) -> tuple | None:
         """A tuple the atom arguments `args` match under `subst` (unbound variables match anything), or None."""
         for t in self.lookup(pattern_of(args, subst)):
             if match(args, t, subst) is not None:
+                return t
+        return None
+
+
+class Join:
+    """How an atom's arguments read tuples under a substitution that binds exactly `bound`, worked out once per
+    rule rather than per tuple: the positions whose values the substitution knows (constants and bound variables)
+    are the key of an index lookup, the others bind variables, and a free variable that occurs twice needs equal
+    values at both positions. `extend` agrees with `match` on every tuple `candidates` gives.
+
+    >>> X, Y = Var("X"), Var("Y")
+    >>> join = Join((X, Y, Y, "c"), {"X"})
+    >>> r = Relation([("a", "b", "b", "c"), ("a", "b", "d", "c"), ("e", "b", "b", "c")])
+    >>> [join.extend({"X": "a"}, t) for t in sorted(join.candidates(r, {"X": "a"}))], join.first(r, {"X": "e"})
+    ([{'X': 'a', 'Y': 'b'}, None], ('e', 'b', 'b', 'c'))
+    """
+
+    def __init__(self, args: tuple, bound):
+        self.arity = len(args)
+        self.positions = tuple(i for i, a in enumerate(args) if not isinstance(a, Var) or a.name in bound)
+        self.key = tuple(args[i] for i in self.positions)  # constants and bound variables
+        self.binds, self.same, first = [], [], {}
+        for i, a in enumerate(args):
+            if isinstance(a, Var) and a.name not in bound:
+                if a.name in first:
+                    self.same.append((first[a.name], i))
+                else:
+                    first[a.name] = i
+                    self.binds.append((i, a.name))
+
+    def candidates(self, relation: Relation, subst: dict) -> list:
+        """The tuples of `relation` that agree with `subst` at the key positions."""
+        key = tuple(subst[k.name] if type(k) is Var else k for k in self.key)
+        return relation.select(self.arity, self.positions, key)
+
+    def extend(self, subst: dict, t: tuple) -> dict | None:
+        """`subst` extended by a candidate's values of the free variables, or None if a repeated one differs."""
+        for i, j in self.same:
+            if t[i] != t[j]:
+                return None
+        if not self.binds:
+            return subst
+        out = dict(subst)
+        for i, name in self.binds:
+            out[name] = t[i]
+        return out
+
+    def first(self, relation: Relation, subst: dict) -> tuple | None:
+        """The first tuple of `relation` the arguments match under `subst`, or None: `Relation.find`, planned."""
+        for t in self.candidates(relation, subst):
+            if all(t[i] == t[j] for i, j in self.same):
                 return t
         return None
 
@@ -123,6 +178,12 @@ class _Plan:
         free = sorted(variables(rule.head) - bound)
         if free:
             raise Reject(f"rule {rule.id}: {free[0]} in the head is not bound")
+        seen = set()  # positive atom i is read by a substitution binding the variables of atoms 0..i-1
+        self.joins = []
+        for atom in self.positives:
+            self.joins.append(Join(atom.args, seen))
+            seen = seen | variables(atom)
+        self.negated = [(atom.pred, Join(atom.args, bound)) for atom in self.negatives]
 
     def solutions(self, sources: list, negated, count):
         """Every substitution satisfying the body, positive atom i reading `sources[i]`, negated atoms reading
@@ -130,17 +191,17 @@ class _Plan:
         stack = [(0, {})]
         while stack:
             i, subst = stack.pop()
-            if i < len(self.positives):
-                args = self.positives[i].args
-                candidates = sources[i].lookup(pattern_of(args, subst))
+            if i < len(self.joins):
+                join = self.joins[i]
+                candidates = join.candidates(sources[i], subst)
                 count(len(candidates))
                 for t in candidates:
-                    extended = match(args, t, subst)
+                    extended = join.extend(subst, t)
                     if extended is not None:
                         stack.append((i + 1, extended))
                 continue
             subst = self._compare(subst)
-            if subst is not None and all(negated(a.pred).find(a.args, subst) is None for a in self.negatives):
+            if subst is not None and all(join.first(negated(pred), subst) is None for pred, join in self.negated):
                 yield subst
 
     def _compare(self, subst: dict) -> dict | None:

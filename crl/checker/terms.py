@@ -35,11 +35,12 @@ def value(term, subst: dict):
     Traceback (most recent call last):
     crl.checker.terms.Reject: arithmetic on the symbol a in X + 1
     """
-    if isinstance(term, Var):
+    kind = type(term)  # Var and Op have no subclasses
+    if kind is Var:
         return subst[term.name]
-    if not isinstance(term, Op):
+    if kind is not Op:
         return term
-    args = [value(arg, subst) for arg in term.args]
+    args = [subst[arg.name] if type(arg) is Var else value(arg, subst) for arg in term.args]
     for arg in args:
         if type(arg) is not int:
             raise Reject(f"arithmetic on the symbol {render_const(arg)} in {render_term(term)}")
