@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from crl.checker.evaluate import Models
+from crl.checker.evaluate import Join, Models
 from crl.checker.schema import Atom, AxiomNode, Cmp, Fact, Proof, Rule, RuleNode, Var, program_digest
 from crl.checker.terms import (Reject, holds, render_atom, render_const, render_fact, render_literal, render_rule,
                                render_term, value, variables)
@@ -47,6 +47,7 @@ class _Shape:
     comparisons: tuple
     variables: frozenset  # of the head, the positive atoms and the comparisons
     existential: frozenset  # occurring only in negated atoms
+    absent: tuple  # a Join per negated atom, for a subst that binds `variables`
 
 
 def _shape(rule: Rule) -> _Shape:
@@ -55,7 +56,8 @@ def _shape(rule: Rule) -> _Shape:
     comparisons = tuple(lit for lit in rule.body if isinstance(lit, Cmp))
     bound = set().union(*(variables(part) for part in (rule.head, *positives, *comparisons)))
     negated = set().union(*(variables(atom) for atom in negatives))
-    return _Shape(positives, negatives, comparisons, frozenset(bound), frozenset(negated - bound))
+    return _Shape(positives, negatives, comparisons, frozenset(bound), frozenset(negated - bound),
+                  tuple(Join(atom.args, bound) for atom in negatives))
 
 
 def check_proof(proof: Proof) -> Result:
@@ -114,9 +116,12 @@ def _step(node: RuleNode, rules: tuple, shapes: list, facts: list, models: Model
     rule, shape, subst = rules[node.rule], shapes[node.rule], node.subst
     _subst(subst, shape, rule.id)
 
-    head = Fact(rule.head.pred, tuple(_value(arg, subst, "the head") for arg in rule.head.args))
-    if head != node.fact:
-        raise Reject(f"the head of rule {rule.id} under the subst is {render_fact(head)}")
+    try:
+        head = tuple(value(arg, subst) for arg in rule.head.args)
+    except Reject as err:
+        raise Reject(f"the head: {err}") from None
+    if rule.head.pred != node.fact.pred or head != node.fact.args:
+        raise Reject(f"the head of rule {rule.id} under the subst is {render_fact(Fact(rule.head.pred, head))}")
 
     if len(node.premises) != len(shape.positives):
         raise Reject(f"{_count(len(node.premises), 'premise')} given, but rule {rule.id} has "
@@ -124,10 +129,10 @@ def _step(node: RuleNode, rules: tuple, shapes: list, facts: list, models: Model
     for i, (premise, atom) in enumerate(zip(node.premises, shape.positives), 1):
         if premise >= node.id:
             raise Reject(f"premise {i} is node {premise}, which does not come before this step")
-        needed = Fact(atom.pred, tuple(value(arg, subst) for arg in atom.args))
-        if facts[premise] != needed:
+        needed = tuple(subst[arg.name] if type(arg) is Var else arg for arg in atom.args)  # constants, variables
+        if facts[premise].pred != atom.pred or facts[premise].args != needed:
             raise Reject(f"premise {i} is {render_fact(facts[premise])} but the rule instance needs "
-                         f"{render_fact(needed)}")
+                         f"{render_fact(Fact(atom.pred, needed))}")
 
     if len(node.checks) != len(shape.comparisons):
         raise Reject(f"{_count(len(node.checks), 'check')} recorded, but rule {rule.id} has "
@@ -136,7 +141,10 @@ def _step(node: RuleNode, rules: tuple, shapes: list, facts: list, models: Model
         if check.op != cmp.op:
             raise Reject(f"check {i} records the op {check.op}, but the rule's comparison is {render_literal(cmp)}")
         for side, term, recorded in (("left", cmp.left, check.left), ("right", cmp.right, check.right)):
-            computed = _value(term, subst, f"check {i}")
+            try:
+                computed = value(term, subst)
+            except Reject as err:
+                raise Reject(f"check {i}: {err}") from None
             if computed != recorded:
                 raise Reject(f"check {i}: the {side} side {render_term(term)} is {render_const(computed)} under "
                              f"the subst, but the proof records {render_const(recorded)}")
@@ -147,17 +155,16 @@ def _step(node: RuleNode, rules: tuple, shapes: list, facts: list, models: Model
         except Reject as err:
             raise Reject(f"check {i}: {err}") from None
 
-    for atom in shape.negatives:
-        literal = "not " + _instance(atom, subst)
+    for atom, join in zip(shape.negatives, shape.absent):
         try:
             relation = models.relation(atom.pred)
         except Reject as err:
-            raise Reject(f"{literal}: {err}") from None
-        witness = relation.find(atom.args, subst)
+            raise Reject(f"not {_instance(atom, subst)}: {err}") from None
+        witness = join.first(relation, subst)
         if witness is not None:
             where = (f"the model of {atom.pred} recomputed from its cone" if atom.pred in derived
                      else f"the extension of {atom.pred}")
-            raise Reject(f"{literal} fails: {render_fact(Fact(atom.pred, witness))} is in {where}")
+            raise Reject(f"not {_instance(atom, subst)} fails: {render_fact(Fact(atom.pred, witness))} is in {where}")
 
 
 def _subst(subst: dict, shape: _Shape, rule_id: int) -> None:
@@ -172,13 +179,6 @@ def _subst(subst: dict, shape: _Shape, rule_id: int) -> None:
             raise Reject(f"the subst binds {name}, which is existential in rule {rule_id} (it occurs only in "
                          f"negated atoms)")
         raise Reject(f"the subst binds {name}, which is not a variable of rule {rule_id}")
-
-
-def _value(term, subst: dict, where: str):
-    try:
-        return value(term, subst)
-    except Reject as err:
-        raise Reject(f"{where}: {err}") from None
 
 
 def _instance(atom: Atom, subst: dict) -> str:

@@ -157,7 +157,7 @@ def parse_json(text) -> object:
 
 def _parse_int(digits: str) -> int:
     # Checked before conversion, which is quadratic in the length and limited by Python only by default.
-    if len(digits.lstrip("-")) > MAX_DIGITS:
+    if len(digits) > MAX_DIGITS and len(digits.lstrip("-")) > MAX_DIGITS:
         raise ValueError(f"an integer has more than {MAX_DIGITS} digits")
     return int(digits)
 
@@ -202,10 +202,10 @@ def _proof(data) -> Proof:
         program=program,
         program_sha256=sha,
         rules=rules,
-        axioms=frozenset(_fact(value, f"axioms[{i}]") for i, value in _items(data["axioms"], "axioms")),
+        axioms=frozenset(_fact(value, ("axioms", i)) for i, value in _items(data["axioms"], "axioms")),
         extensions={_name(pred, "extensions", "a predicate name"): _extension(tuples, _key("extensions", pred))
                     for pred, tuples in extensions.items()},
-        nodes=tuple(_node(value, f"nodes[{i}]", i) for i, value in _items(data["nodes"], "nodes")),
+        nodes=tuple(_node(value, ("nodes", i), i) for i, value in _items(data["nodes"], "nodes")),
     )
 
 
@@ -285,109 +285,131 @@ def _term(value, path: str, depth: int = 0, root: str = ""):
                            f"got {_describe(value)}")
 
 
-def _node(value, path: str, index: int) -> AxiomNode | RuleNode:
+def _node(value, path, index: int) -> AxiomNode | RuleNode:
     if isinstance(value, dict) and "axiom" in value:
         if value["axiom"] is not True:
-            raise ProofFormatError(f"{path}.axiom: expected true, got {_describe(value['axiom'])}")
+            raise ProofFormatError(f"{_at(path)}.axiom: expected true, got {_describe(value['axiom'])}")
         _fields(value, path, ("id", "fact", "axiom"))
-        _id(value["id"], f"{path}.id", index, "a node")
-        return AxiomNode(index, _fact(value["fact"], f"{path}.fact"))
+        _id(value["id"], (path, ".id"), index, "a node")
+        return AxiomNode(index, _fact(value["fact"], (path, ".fact")))
     _fields(value, path, ("id", "fact", "rule", "subst", "premises", "checks"))
-    _id(value["id"], f"{path}.id", index, "a node")
-    subst = _fields(value["subst"], f"{path}.subst", ())
+    _id(value["id"], (path, ".id"), index, "a node")
+    at = (path, ".subst")
+    subst = _fields(value["subst"], at, ())
     return RuleNode(
         id=index,
-        fact=_fact(value["fact"], f"{path}.fact"),
-        rule=_natural(value["rule"], f"{path}.rule", "a rule id"),
-        subst={_name(var, f"{path}.subst", "a variable name"): _constant(const, _key(f"{path}.subst", var))
-               for var, const in subst.items()},
-        premises=tuple(_natural(p, f"{path}.premises[{i}]", "a node id")
-                       for i, p in _items(value["premises"], f"{path}.premises")),
-        checks=tuple(_check(c, f"{path}.checks[{i}]") for i, c in _items(value["checks"], f"{path}.checks")),
+        fact=_fact(value["fact"], (path, ".fact")),
+        rule=_natural(value["rule"], (path, ".rule"), "a rule id"),
+        subst={_name(var, at, "a variable name"): _constant(const, (at, (var,))) for var, const in subst.items()},
+        premises=tuple(_natural(p, ((path, ".premises"), i), "a node id")
+                       for i, p in _items(value["premises"], (path, ".premises"))),
+        checks=tuple(_check(c, ((path, ".checks"), i)) for i, c in _items(value["checks"], (path, ".checks"))),
     )
 
 
-def _check(value, path: str) -> Check:
+def _check(value, path) -> Check:
     _fields(value, path, ("op", "left", "right"))
     if value["op"] not in CMP_OPS:
-        raise ProofFormatError(f"{path}.op: expected one of = != < <= > >=, got {_describe(value['op'])}")
-    return Check(value["op"], _constant(value["left"], f"{path}.left"), _constant(value["right"], f"{path}.right"))
+        raise ProofFormatError(f"{_at(path)}.op: expected one of = != < <= > >=, got {_describe(value['op'])}")
+    return Check(value["op"], _constant(value["left"], (path, ".left")), _constant(value["right"], (path, ".right")))
 
 
-def _fact(value, path: str) -> Fact:
+def _fact(value, path) -> Fact:
     _fields(value, path, ("pred", "args"))
-    return Fact(_name(value["pred"], f"{path}.pred", "a predicate name"),
-                tuple(_constant(arg, f"{path}.args[{i}]") for i, arg in _items(value["args"], f"{path}.args")))
+    args = (path, ".args")
+    return Fact(_name(value["pred"], (path, ".pred"), "a predicate name"),
+                tuple(_constant(arg, (args, i)) for i, arg in _items(value["args"], args)))
 
 
-def _extension(value, path: str) -> frozenset:
-    return frozenset(tuple(_constant(arg, f"{path}[{i}][{j}]") for j, arg in _items(args, f"{path}[{i}]"))
+def _extension(value, path) -> frozenset:
+    return frozenset(tuple(_constant(arg, ((path, i), j)) for j, arg in _items(args, (path, i)))
                      for i, args in _items(value, path))
 
 
-def _constant(value, path: str) -> int | str:
+def _constant(value, path) -> int | str:
     if type(value) is str:
         return _string(value, path, "a constant")
     if type(value) is not int:
-        raise ProofFormatError(f"{path}: expected a constant (integer or string), got {_describe(value)}")
+        raise ProofFormatError(f"{_at(path)}: expected a constant (integer or string), got {_describe(value)}")
     if not -INT_LIMIT < value < INT_LIMIT:
-        raise ProofFormatError(f"{path}: integer has more than {MAX_DIGITS} digits")
+        raise ProofFormatError(f"{_at(path)}: integer has more than {MAX_DIGITS} digits")
     return value
 
 
-def _fields(value, path: str, fields: tuple) -> dict:
+def _fields(value, path, fields: tuple) -> dict:
     """`value` as an object with exactly `fields`; `()` means any string keys (extensions, subst)."""
-    where = path or "top level"
     if not isinstance(value, dict):
-        raise ProofFormatError(f"{where}: expected an object, got {_describe(value)}")
+        raise ProofFormatError(f"{_at(path) or 'top level'}: expected an object, got {_describe(value)}")
     for name in fields:
         if name not in value:
-            raise ProofFormatError(f'{where}: missing field "{name}"')
-    for key in value:
-        if fields and key not in fields:
-            raise ProofFormatError(f"{where}: unexpected field {_describe(key)}")
+            raise ProofFormatError(f'{_at(path) or "top level"}: missing field "{name}"')
+    if fields and len(value) != len(fields):  # then some key is not among the fields
+        for key in value:
+            if key not in fields:
+                raise ProofFormatError(f"{_at(path) or 'top level'}: unexpected field {_describe(key)}")
     return value
 
 
-def _items(value, path: str):
+def _items(value, path):
     return enumerate(_list(value, path))
 
 
-def _list(value, path: str) -> list:
+def _list(value, path) -> list:
     if not isinstance(value, list):
-        raise ProofFormatError(f"{path}: expected a list, got {_describe(value)}")
+        raise ProofFormatError(f"{_at(path)}: expected a list, got {_describe(value)}")
     return value
 
 
-def _id(value, path: str, index: int, what: str) -> None:
+def _id(value, path, index: int, what: str) -> None:
     if _natural(value, path, "an id") != index:
-        raise ProofFormatError(f"{path}: expected {index} ({what}'s id is its index), got {_describe(value)}")
+        raise ProofFormatError(f"{_at(path)}: expected {index} ({what}'s id is its index), got {_describe(value)}")
 
 
-def _natural(value, path: str, what: str) -> int:
+def _natural(value, path, what: str) -> int:
     if type(value) is not int:
-        raise ProofFormatError(f"{path}: expected {what} (integer), got {_describe(value)}")
+        raise ProofFormatError(f"{_at(path)}: expected {what} (integer), got {_describe(value)}")
     if value < 0:
-        raise ProofFormatError(f"{path}: expected {what} (integer >= 0), got {_describe(value)}")
+        raise ProofFormatError(f"{_at(path)}: expected {what} (integer >= 0), got {_describe(value)}")
     if value >= INT_LIMIT:
-        raise ProofFormatError(f"{path}: integer has more than {MAX_DIGITS} digits")
+        raise ProofFormatError(f"{_at(path)}: integer has more than {MAX_DIGITS} digits")
     return value
 
 
-def _name(value, path: str, what: str) -> str:
+def _name(value, path, what: str) -> str:
     if type(value) is not str or not value:
-        raise ProofFormatError(f"{path}: expected {what} (non-empty string), got {_describe(value)}")
+        raise ProofFormatError(f"{_at(path)}: expected {what} (non-empty string), got {_describe(value)}")
     return _string(value, path, what)
 
 
-def _string(value, path: str, what: str) -> str:
+def _string(value, path, what: str) -> str:
     if type(value) is not str:
-        raise ProofFormatError(f"{path}: expected {what} (string), got {_describe(value)}")
+        raise ProofFormatError(f"{_at(path)}: expected {what} (string), got {_describe(value)}")
+    if value.isascii():  # cheap, and ASCII has no surrogates
+        return value
     try:
         value.encode("utf-8")
     except UnicodeEncodeError:
-        raise ProofFormatError(f"{path}: string {_describe(value)} is not valid Unicode (a lone surrogate)") from None
+        raise ProofFormatError(f"{_at(path)}: string {_describe(value)} is not valid Unicode (a lone surrogate)") \
+            from None
     return value
+
+
+def _at(path) -> str:
+    """A JSON path as messages print it. The readers of nodes, where speed matters, pass it unbuilt, since it is
+    needed only when something is wrong: as a pair (parent path, step), the step a field (".fact"), an index
+    (3, printed [3]) or an object key in a 1-tuple (printed as `_key` prints it).
+
+    >>> _at(((("nodes", 3), ".subst"), ("X",))), _at((("nodes", 3), ".subst")), _at("goal")
+    ('nodes[3].subst.X', 'nodes[3].subst', 'goal')
+    """
+    if type(path) is str:
+        return path
+    parent, step = path
+    if type(step) is int:
+        return f"{_at(parent)}[{step}]"
+    if type(step) is tuple:
+        return _key(_at(parent), step[0])
+    return _at(parent) + step
 
 
 def _key(path: str, key) -> str:
