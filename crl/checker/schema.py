@@ -294,16 +294,15 @@ def _node(value, path, index: int) -> AxiomNode | RuleNode:
         return AxiomNode(index, _fact(value["fact"], (path, ".fact")))
     _fields(value, path, ("id", "fact", "rule", "subst", "premises", "checks"))
     _id(value["id"], (path, ".id"), index, "a node")
-    at = (path, ".subst")
+    at, premises, checks = (path, ".subst"), (path, ".premises"), (path, ".checks")
     subst = _fields(value["subst"], at, ())
     return RuleNode(
         id=index,
         fact=_fact(value["fact"], (path, ".fact")),
         rule=_natural(value["rule"], (path, ".rule"), "a rule id"),
         subst={_name(var, at, "a variable name"): _constant(const, (at, (var,))) for var, const in subst.items()},
-        premises=tuple(_natural(p, ((path, ".premises"), i), "a node id")
-                       for i, p in _items(value["premises"], (path, ".premises"))),
-        checks=tuple(_check(c, ((path, ".checks"), i)) for i, c in _items(value["checks"], (path, ".checks"))),
+        premises=tuple(_natural(p, (premises, i), "a node id") for i, p in _items(value["premises"], premises)),
+        checks=tuple(_check(c, (checks, i)) for i, c in _items(value["checks"], checks)),
     )
 
 
