@@ -117,7 +117,7 @@ def _step(node: RuleNode, rules: tuple, shapes: list, facts: list, models: Model
     _subst(subst, shape, rule.id)
 
     try:
-        head = tuple(value(arg, subst) for arg in rule.head.args)
+        head = tuple([value(arg, subst) for arg in rule.head.args])
     except Reject as err:
         raise Reject(f"the head: {err}") from None
     if rule.head.pred != node.fact.pred or head != node.fact.args:
@@ -129,7 +129,7 @@ def _step(node: RuleNode, rules: tuple, shapes: list, facts: list, models: Model
     for i, (premise, atom) in enumerate(zip(node.premises, shape.positives), 1):
         if premise >= node.id:
             raise Reject(f"premise {i} is node {premise}, which does not come before this step")
-        needed = tuple(subst[arg.name] if type(arg) is Var else arg for arg in atom.args)  # constants, variables
+        needed = tuple([subst[arg.name] if type(arg) is Var else arg for arg in atom.args])  # constants, variables
         if facts[premise].pred != atom.pred or facts[premise].args != needed:
             raise Reject(f"premise {i} is {render_fact(facts[premise])} but the rule instance needs "
                          f"{render_fact(Fact(atom.pred, needed))}")

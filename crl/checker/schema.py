@@ -202,10 +202,10 @@ def _proof(data) -> Proof:
         program=program,
         program_sha256=sha,
         rules=rules,
-        axioms=frozenset(_fact(value, ("axioms", i)) for i, value in _items(data["axioms"], "axioms")),
+        axioms=frozenset([_fact(value, ("axioms", i)) for i, value in _items(data["axioms"], "axioms")]),
         extensions={_name(pred, "extensions", "a predicate name"): _extension(tuples, _key("extensions", pred))
                     for pred, tuples in extensions.items()},
-        nodes=tuple(_node(value, ("nodes", i), i) for i, value in _items(data["nodes"], "nodes")),
+        nodes=tuple([_node(value, ("nodes", i), i) for i, value in _items(data["nodes"], "nodes")]),
     )
 
 
@@ -301,8 +301,8 @@ def _node(value, path, index: int) -> AxiomNode | RuleNode:
         fact=_fact(value["fact"], (path, ".fact")),
         rule=_natural(value["rule"], (path, ".rule"), "a rule id"),
         subst={_name(var, at, "a variable name"): _constant(const, (at, (var,))) for var, const in subst.items()},
-        premises=tuple(_natural(p, (premises, i), "a node id") for i, p in _items(value["premises"], premises)),
-        checks=tuple(_check(c, (checks, i)) for i, c in _items(value["checks"], checks)),
+        premises=tuple([_natural(p, (premises, i), "a node id") for i, p in _items(value["premises"], premises)]),
+        checks=tuple([_check(c, (checks, i)) for i, c in _items(value["checks"], checks)]),
     )
 
 
@@ -317,12 +317,12 @@ def _fact(value, path) -> Fact:
     _fields(value, path, ("pred", "args"))
     args = (path, ".args")
     return Fact(_name(value["pred"], (path, ".pred"), "a predicate name"),
-                tuple(_constant(arg, (args, i)) for i, arg in _items(value["args"], args)))
+                tuple([_constant(arg, (args, i)) for i, arg in _items(value["args"], args)]))
 
 
 def _extension(value, path) -> frozenset:
-    return frozenset(tuple(_constant(arg, ((path, i), j)) for j, arg in _items(args, (path, i)))
-                     for i, args in _items(value, path))
+    return frozenset([tuple([_constant(arg, ((path, i), j)) for j, arg in _items(args, (path, i))])
+                      for i, args in _items(value, path)])
 
 
 def _constant(value, path) -> int | str:
