@@ -104,7 +104,7 @@ class Join:
 
     def candidates(self, relation: Relation, subst: dict) -> list:
         """The tuples of `relation` that agree with `subst` at the key positions."""
-        key = tuple(subst[k.name] if type(k) is Var else k for k in self.key)
+        key = tuple([subst[k.name] if type(k) is Var else k for k in self.key])
         return relation.select(self.arity, self.positions, key)
 
     def extend(self, subst: dict, t: tuple) -> dict | None:
