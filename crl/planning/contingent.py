@@ -425,16 +425,28 @@ def prove_branches(program: Program, programs: list[Program], leaves: list[Leaf]
     """Per world, the proof that it follows its leaf's branch to a goal (`programs`: every world's program), as
     JSON; and the program every proof is in, once (docs/proof-format.md, Contingent plans): a proof in it
     leaves out its `program` and `program_sha256`. Each proof is turned into JSON at once, so that its
-    model (every fact of its world) is not kept."""
+    model (every fact of its world) is not kept.
+
+    The program JSON is a function of the rules alone, and the worlds' programs made by `with_facts` share
+    one rules list: a proof in a program with the shared program's rules (the same list) is encoded without
+    its program, neither copied nor hashed; any other (a world built whole) is encoded whole and compared
+    by its digest."""
     base = branch_base(programs[0], arity)
     proofs: list = [None] * len(program.worlds)
     shared: dict = {}
+    shared_rules = None   # the rules list whose program JSON is `shared`
     for leaf in leaves:
         mine = branch_program(base, leaf)
         for w in leaf.worlds:
-            proof = prove_branch(on_base(mine, programs, w, program.worlds)).to_json()
+            world_program = on_base(mine, programs, w, program.worlds)
+            found = prove_branch(world_program)
+            if world_program.rules is shared_rules:
+                proofs[w] = found.to_json(program=False)
+                continue
+            proof = found.to_json()
             if not shared:
                 shared = {"program": proof["program"], "program_sha256": proof["program_sha256"]}
+                shared_rules = world_program.rules
             if proof["program_sha256"] == shared["program_sha256"]:
                 del proof["program"], proof["program_sha256"]
             proofs[w] = proof

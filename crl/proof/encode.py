@@ -109,14 +109,16 @@ def _sort_key(row):
     return [(0, v, "") if type(v) is int else (1, 0, v) for v in row]
 
 
-def proof_json(proof) -> dict:
+def proof_json(proof, program: bool = True) -> dict:
     """The proof as a `crl-proof` document (docs/proof-format.md). Built with the cyclic collector
-    paused (crl/collector.py): a dict per node, none in a cycle, next to a model of millions of tuples."""
+    paused (crl/collector.py): a dict per node, none in a cycle, next to a model of millions of tuples.
+    `program=False` leaves out "program" and "program_sha256" (neither encoded nor hashed), for a bundle
+    that carries the program its proofs share once."""
     with collector.paused():
-        return _proof_json(proof)
+        return _proof_json(proof, program)
 
 
-def _proof_json(proof) -> dict:
+def _proof_json(proof, with_program: bool = True) -> dict:
     program = proof.model.program
     nodes, axioms = [], {}
     for i, node in enumerate(proof.nodes):
@@ -131,13 +133,10 @@ def _proof_json(proof) -> dict:
                 "premises": list(node.premises),
                 "checks": [{"op": op, "left": left, "right": right} for op, left, right in node.checks],
             })
-    data = _copied(program_json(program))  # the cache is the program's; a caller may edit its copy
-    return {
-        "format": FORMAT,
-        "version": VERSION,
-        "goal": fact_json(proof.goal.pred, proof.goal.args),
-        "program": data,
-        "program_sha256": program_digest(program),
+    head = {"format": FORMAT, "version": VERSION, "goal": fact_json(proof.goal.pred, proof.goal.args)}
+    if with_program:  # the cache is the program's; a caller may edit its copy
+        head |= {"program": _copied(program_json(program)), "program_sha256": program_digest(program)}
+    return head | {
         "axioms": list(axioms.values()),
         "extensions": _extensions(proof),
         "nodes": nodes,

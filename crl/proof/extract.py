@@ -84,10 +84,11 @@ class Proof:
     def __len__(self) -> int:
         return len(self.nodes)
 
-    def to_json(self) -> dict:
+    def to_json(self, program: bool = True) -> dict:
+        """The proof as a `crl-proof` document; `program=False` without its program and digest."""
         from crl.proof.encode import proof_json
 
-        return proof_json(self)
+        return proof_json(self, program)
 
     def to_text(self) -> str:
         from crl.proof.encode import proof_text
