@@ -169,7 +169,7 @@ def plan_contingent(program: Program) -> ContingentPlan:
     programs = grid_world_programs(program, BRANCH_PREDICATES, "contingent")
     worlds = program.worlds
     arity = sense_arity(programs[0])
-    base = sensing_program(programs[0])
+    base = branch_base(programs[0], arity)  # the branch rules too: built once, for the search's evaluations and the proofs
     choices = [worlds.choices(i) for i in range(len(programs))]
     # One world at a time, keeping only what the search and the simulator read of its model.
     sensed, seen, sims, sees = [], [], [], []
@@ -216,7 +216,7 @@ def plan_contingent(program: Program) -> ContingentPlan:
             leaf_of[w] = k
     beliefs = len(search.edges)
     del search, moves
-    proofs, shared = prove_branches(program, programs, leaves, arity)
+    proofs, shared = prove_branches(program, programs, leaves, arity, base)
     result = ContingentPlan(True, tree, leaves, depth, choices, proofs, shared, leaf_of, sense_arity=arity,
                             beliefs=beliefs, seconds=0.0)
     for i, world in enumerate(sims):
@@ -421,7 +421,8 @@ def branch_program(base: Program, leaf: Leaf) -> Program:
                             "follow_length": ({(len(leaf.moves),)}, set())})
 
 
-def prove_branches(program: Program, programs: list[Program], leaves: list[Leaf], arity: int) -> tuple[list, dict]:
+def prove_branches(program: Program, programs: list[Program], leaves: list[Leaf], arity: int,
+                   base: Program | None = None) -> tuple[list, dict]:
     """Per world, the proof that it follows its leaf's branch to a goal (`programs`: every world's program), as
     JSON; and the program every proof is in, once (docs/proof-format.md, Contingent plans): a proof in it
     leaves out its `program` and `program_sha256`. Each proof is turned into JSON at once, so that its
@@ -431,7 +432,7 @@ def prove_branches(program: Program, programs: list[Program], leaves: list[Leaf]
     one rules list: a proof in a program with the shared program's rules (the same list) is encoded without
     its program, neither copied nor hashed; any other (a world built whole) is encoded whole and compared
     by its digest."""
-    base = branch_base(programs[0], arity)
+    base = base if base is not None else branch_base(programs[0], arity)
     proofs: list = [None] * len(program.worlds)
     shared: dict = {}
     shared_rules = None   # the rules list whose program JSON is `shared`
