@@ -100,11 +100,17 @@ def _items(name: str, text: str):
     return parse_text(text, Source(name, text)).items
 
 
+@functools.cache
+def _rules_only(items) -> Program:
+    """The program of generated `items` without facts, built once: each use is a copy with its facts."""
+    return build(list(items))
+
+
 def _generated(items, facts: dict[str, set]) -> Program:
-    program = build(list(items))
-    for pred, rows in facts.items():
-        program.add_facts(pred, rows)
-    return program
+    """The program of generated `items` (rules whose facts are all given) with `facts`, which the engine
+    derived (so already checked values): the rules built once, their strata and compiled joins shared."""
+    program = _rules_only(items)
+    return program.with_facts({pred: (set(rows), set()) for pred, rows in facts.items()})
 
 
 def world_programs(program: Program) -> list[Program]:
