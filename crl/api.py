@@ -180,15 +180,13 @@ def check(data, program: Program | None = None):
     `program` it is also given the team check, which a lone agent's proof fails: check a team's
     bundle with `check_file`.
     """
-    result = _check_one(data, program)
-    if not result.valid or program is None or not has_agents(program):
-        return result
     from crl.checker.schema import parse_json
 
-    read = data if isinstance(data, dict) else parse_json(data)
-    if not _is_agent_proof(read):
+    data = parse_json(data) if isinstance(data, (str, bytes, bytearray)) else data  # read once, as the checker reads
+    result = _check_one(data, program)
+    if not result.valid or program is None or not has_agents(program) or not _is_agent_proof(data):
         return result
-    team = _checker.check_team([read], None, sorted(program.world.agents))
+    team = _checker.check_team([data], None, sorted(program.world.agents))
     return result if team.valid else dataclasses.replace(result, valid=False, message=team.message)
 
 

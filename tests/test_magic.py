@@ -35,6 +35,16 @@ def _model(program: ref.Program) -> dict[str, set]:
         reject()
 
 
+def _drawn(pair, data):
+    """A generated program (the reference's and its text), its reference model, and a goal drawn on it."""
+    program, text = pair
+    note(text)
+    model = _model(program)
+    goal, ref_atom = _goal(data, program, model)
+    note(goal)
+    return program, text, model, goal, ref_atom
+
+
 def _goal(data, program: ref.Program, model: dict[str, set]):
     """A goal on a derived predicate with at least one constant, as text and Atom."""
     derived = {rule.head.pred for rule in program.rules}
@@ -85,11 +95,7 @@ def _check_goal_directed(text: str, goal: str, stages: dict | None = None):
 @settings(max_examples=35)
 @given(strategies.programs(), st.data())
 def test_goal_directed_answers_ranks_and_proofs_equal_full_evaluation(pair, data):
-    program, text = pair
-    note(text)
-    model = _model(program)
-    goal, ref_atom = _goal(data, program, model)
-    note(goal)
+    program, text, model, goal, ref_atom = _drawn(pair, data)
     parsed, full, directed = _check_goal_directed(text, goal)
     expected = {tuple(sorted(a.items())) for a in ref.answers(model, ref_atom)}
     atom = goal_atom(goal)
@@ -113,11 +119,7 @@ def test_goal_directed_answers_ranks_and_proofs_equal_full_evaluation(pair, data
 @settings(max_examples=25)
 @given(strategies.positive_programs(), st.data())
 def test_goal_directed_ranks_are_the_reference_stages(pair, data):
-    program, text = pair
-    note(text)
-    model = _model(program)
-    goal, _ = _goal(data, program, model)
-    note(goal)
+    program, text, _, goal, _ = _drawn(pair, data)
     try:
         stages = ref.stages(program, max_steps=BUDGET)
     except ref.TooLarge:

@@ -171,6 +171,7 @@ class _Builder:
         self.out: list[Clause] = []
         self.arities = dict(program.arities)
         self.todo: list[tuple[str, str]] = []
+        self.goals: set[str] = set()
 
     def fresh(self, base: str, arity: int) -> str:
         name = base
@@ -189,6 +190,9 @@ class _Builder:
             suffix = pattern or "0"
             self.names[key] = (self.fresh(f"{pred}_{suffix}", arity),
                                self.fresh(f"magic_{pred}_{suffix}", pattern.count("b")))
+            if pattern and "b" not in pattern and pred in self.goals:  # found at once, not after building the rest
+                raise _Everything(f"the rules of {pred} ask for every {pred} fact ({self.names[key][0]}): "
+                                  "nothing to leave out")
             self.todo.append(key)
         return self.names[key]
 
@@ -201,6 +205,7 @@ class _Builder:
 
     def build(self, seeds) -> Magic:
         seeded: dict[str, set] = {}
+        self.goals = {pred for pred, _, _ in seeds}
         for pred, pattern, values in seeds:
             seeded.setdefault(self.adorn(pred, pattern)[1], set()).add(values)
         facts = {pred: set(rows) for pred, rows in seeded.items()}
@@ -224,9 +229,7 @@ class _Builder:
             if pred in self.program.facts:
                 facts[pred] = self.program.facts[pred]
         adorned: dict[str, list[str]] = {}
-        for (pred, pattern), (name, _) in self.names.items():
-            if "b" not in pattern and pred in {goal for goal, _, _ in seeds} and pattern:
-                raise _Everything(f"the rules of {pred} ask for every {pred} fact ({name}): nothing to leave out")
+        for (pred, _), (name, _) in self.names.items():
             adorned.setdefault(pred, []).append(name)
         magic_program = Program(self.out, facts, [], self.arities, source=self.program.source)
         return Magic(magic_program, adorned, dict(self.full), seeds=seeded)
