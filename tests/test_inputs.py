@@ -245,9 +245,10 @@ def _outcome(read):
 @settings(max_examples=300, deadline=None)
 @given(st.integers(1, 3), st.lists(st.tuples(st.lists(_int_like, min_size=1, max_size=4),
                                              st.integers(0, 9).map(bool)), min_size=1, max_size=8),
-       st.sampled_from(["\t", ","]), st.sampled_from(["\n", "\r\n"]), st.booleans(), st.booleans(), st.booleans())
+       st.sampled_from(["\t", ","]), st.sampled_from(["\n", "\r\n"]), st.booleans(), st.booleans(), st.booleans(),
+       st.sampled_from([1, 2, 3, 5, 8, 13, 40, inputs.CHUNK_BYTES]))
 def test_the_fast_and_the_careful_reader_give_the_same_facts_or_the_same_error(
-        tmp_path_factory, arity, drawn, sep, newline, final, bom, blank):
+        tmp_path_factory, arity, drawn, sep, newline, final, bom, blank, chunk):
     # Most lines get the arity (padded or cut); a line drawn with False keeps its own number of fields.
     lines = [(fields * arity)[:arity] if keep else fields for fields, keep in drawn]
     text = newline.join(sep.join(line) for line in lines) + (newline if final else "")
@@ -257,12 +258,16 @@ def test_the_fast_and_the_careful_reader_give_the_same_facts_or_the_same_error(
     folder = tmp_path_factory.mktemp("fast")
     path = folder / ("edge.tsv" if sep == "\t" else "edge.csv")
     path.write_bytes(data)
-    limit = sys.get_int_max_str_digits()
-    fast = inputs._all_integers(data, sep, arity)
+    limit, default = sys.get_int_max_str_digits(), inputs.CHUNK_BYTES
+    inputs.CHUNK_BYTES = chunk  # small blocks: an odd field, a CRLF, a long line at or across a block's border
+    try:
+        fast = inputs._all_integers(io.BytesIO(data), sep, arity)
+        public = _outcome(lambda: inputs.read_facts(path, path.name, arity, pred="edge"))
+    finally:
+        inputs.CHUNK_BYTES = default
     assert sys.get_int_max_str_digits() == limit
     careful = _outcome(lambda: inputs._text(data.decode("utf-8").removeprefix("\ufeff"), path.name, arity, "edge",
                                             None, sep))
-    public = _outcome(lambda: inputs.read_facts(path, path.name, arity, pred="edge"))
     assert public == careful  # facts, or the error with its file:line:col
     if fast is not None:
         assert careful == ("rows", fast)
@@ -279,13 +284,27 @@ def test_the_fast_and_the_careful_reader_give_the_same_facts_or_the_same_error(
     ("1\t2\n3\n", "edge.tsv:2:2: error[arity_mismatch]: this line has 1 field"),
 ])
 def test_a_bad_line_in_a_file_of_integers_is_found_by_the_careful_reader(tmp_path, content, where):
-    assert inputs._all_integers(content.encode(), "\t", 2) is None
+    assert inputs._all_integers(io.BytesIO(content.encode()), "\t", 2) is None
     assert str(error(tmp_path, {"edge.tsv": content})).startswith(where)
+
+
+def test_a_file_of_integers_read_in_small_blocks_gives_every_row_once(tmp_path, monkeypatch):
+    # Blocks of 7 bytes: lines longer than a block, CRLF and a byte-order mark across borders; then one
+    # field JSON refuses (007) in the last block, after rows of earlier blocks were made, and a symbol there.
+    monkeypatch.setattr(inputs, "CHUNK_BYTES", 7)
+    rows = {(i * 7919 % 100_003, -i) for i in range(300)}
+    text = "".join(f"{a}\t{b}\r\n" for a, b in sorted(rows))
+    assert program(tmp_path, {"edge.tsv": "\ufeff" + text}).facts["edge"] == rows
+    assert program(tmp_path, {"edge.tsv": text + "007\t1"}).facts["edge"] == rows | {(7, 1)}
+    exc = error(tmp_path, {"edge.tsv": text + "1\t2\t3\n"})
+    assert str(exc).startswith("edge.tsv:301:5: error[arity_mismatch]: this line has 3 fields")
+    assert program(tmp_path, {"edge.tsv": text + "a\t1"}).facts["edge"] == rows | {("a", 1)}
+    assert program(tmp_path, {"edge.tsv": text + "\ufeff1\t2"}).facts["edge"] == rows | {("\ufeff1", 2)}
 
 
 def test_integers_the_fast_reader_declines_keep_their_meaning(tmp_path):
     content = "1\t-2\n007\t-0\n-\t1-2\n"  # leading zeros and -0 are integers; - and 1-2 symbols
-    assert inputs._all_integers(content.encode(), "\t", 2) is None
+    assert inputs._all_integers(io.BytesIO(content.encode()), "\t", 2) is None
     assert program(tmp_path, {"edge.tsv": content}).facts["edge"] == {(1, -2), (7, 0), ("-", "1-2")}
     assert program(tmp_path, {"edge.tsv": "1\t-2\r\n0\t-0\r\n"}).facts["edge"] == {(1, -2), (0, 0)}
 

@@ -13,8 +13,8 @@ integer is quoted: in TSV as a crl string (`"12"`, escapes `\\t \\n \\" \\\\`), 
 string columns symbols.
 
 Invariant: nothing is kept per fact but its tuple: no syntax node, no span. A file of integers
-only is parsed as one JSON array, without a string per field (`_all_integers`); any other file is
-read column by column: a column of plain integers is converted by one `map(int, ...)`, and each
+only is parsed as JSON arrays, a block of lines at a time, without a string per field and without a
+copy of the whole file (`_all_integers`); any other file is read whole, column by column: a column of plain integers is converted by one `map(int, ...)`, and each
 distinct symbol is interned once. Errors are always found by the column reader, at file:line:col.
 The rows come back as one frozen `Rows`, which the engine takes as an input relation uncopied.
 """
@@ -24,8 +24,11 @@ from __future__ import annotations
 import json
 import re
 import sys
-from itertools import repeat
+from collections.abc import Iterator
+from contextlib import contextmanager
+from itertools import chain, repeat
 from pathlib import Path
+from typing import BinaryIO
 
 from crl import collector
 from crl.errors import InputError, ProgramError, Source, Span
@@ -33,7 +36,11 @@ from crl.program.arith import INT_LIMIT, MAX_DIGITS
 from crl.syntax import nodes as n
 
 MAX_FILE_BYTES = 1 << 30
-"""The largest fact file crl reads (1 GiB, about 80 million short facts): it is read whole."""
+"""The largest fact file crl reads (1 GiB, about 80 million short facts): a file that is not all integers is read whole."""
+
+CHUNK_BYTES = 1 << 20
+"""A file of integers is checked and parsed this many bytes at a time (to the end of a line): a copy of
+the whole file, or a list of all its integers, would raise the peak memory by a fifth (5 million facts)."""
 
 MAX_VALUE_CHARS = 10_000
 """The longest field, in characters; an integer is further limited to 4300 digits (docs/proof-format.md)."""
@@ -109,23 +116,25 @@ def read_facts(path: Path, shown: str, arity: int | None, *, pred: str, span: Sp
     if kind is None:
         raise InputError(f"cannot tell the format of {shown}: its name ends in neither "
                          f"{', '.join(FORMATS)}", span, hint="rename the file, e.g. edge.tsv for tab-separated facts")
-    data = _read_bytes(path, shown, span)
-    if arity == 0:
-        raise ProgramError(f"{pred} has no arguments, and a fact file holds facts of one or more", span,
-                           code="arity_mismatch", hint=f"write the fact `{pred}.` in the program instead")
-    # Millions of tuples: the cyclic collector would walk them again and again; in the crl command
-    # they are then frozen out of its sight (crl/collector.py, `keep`).
-    with collector.paused(keep=True):
-        return _decode(data, kind, path, shown, arity, pred, span, where)
+    with _opened(path, shown, span) as file:
+        if arity == 0:
+            raise ProgramError(f"{pred} has no arguments, and a fact file holds facts of one or more", span,
+                               code="arity_mismatch", hint=f"write the fact `{pred}.` in the program instead")
+        # Millions of tuples: the cyclic collector would walk them again and again; in the crl command
+        # they are then frozen out of its sight (crl/collector.py, `keep`).
+        with collector.paused(keep=True):
+            return _decode(file, kind, path, shown, arity, pred, span, where)
 
 
-def _decode(data: bytes, kind: str, path: Path, shown: str, arity: int | None, pred: str, span: Span | None,
+def _decode(file: BinaryIO, kind: str, path: Path, shown: str, arity: int | None, pred: str, span: Span | None,
             where: Span | None) -> Rows:
     if kind == "parquet":
         return _parquet(path, shown, arity, pred, span)
-    rows = _all_integers(data, "\t" if kind == "tsv" else ",", arity)
+    rows = _all_integers(file, "\t" if kind == "tsv" else ",", arity)
     if rows is not None:
         return rows
+    file.seek(0)
+    data = file.read()
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -134,56 +143,109 @@ def _decode(data: bytes, kind: str, path: Path, shown: str, arity: int | None, p
         source = Source(shown, data[:exc.start].decode("utf-8", "replace"))
         raise InputError(f"{shown} is not UTF-8 text (byte {exc.start})", Span(source, line, col, line, col + 1),
                          hint="save the file as UTF-8") from None
+    del data
     return _text(text.removeprefix("\ufeff"), shown, arity, pred, where, "\t" if kind == "tsv" else ",")
 
 
-def _all_integers(data: bytes, sep: str, arity: int | None) -> Rows | None:
+def _all_integers(file: BinaryIO, sep: str, arity: int | None) -> Rows | None:
     """The rows of a file holding integers only, every line with the same number of fields; None for
     any other file, which the careful reader then reads (and finds the line that is wrong, if any).
 
-    The file's bytes are checked at C speed (without its digits and minus signs, what is left must be
-    `arity - 1` separators and a newline, line after line), then parsed as one JSON array: JSON's
-    integers, `-?(0|[1-9][0-9]*)`, are the fields of crl's integer form `-?[0-9]+` without leading
-    zeros, of the same value, and JSON refuses an empty field, `-`, `1-2` or `007`, which go to the careful reader. No string is made per
-    field. The digit limit is Python's own limit on converting text to int, set to MAX_DIGITS while
-    the array is parsed.
+    The file is read twice, CHUNK_BYTES at a time, to the end of a line (`_blocks`), so that neither a
+    copy of the whole file nor a list of all its integers is ever alive beside the rows. First every
+    block's bytes are checked at C speed (without its digits and minus signs, what is left must be
+    `arity - 1` separators and a newline, line after line), so that a file with a symbol anywhere is
+    declined before any row is made; then each block is parsed as one JSON array: JSON's integers,
+    `-?(0|[1-9][0-9]*)`, are the fields of crl's integer form `-?[0-9]+` without leading zeros, of the
+    same value, and JSON refuses an empty field, `-`, `1-2` or `007`, which go to the careful reader.
+    No string is made per field. The digit limit is Python's own limit on converting text to int, set
+    to MAX_DIGITS while the arrays are parsed.
     """
-    data = data.removeprefix(b"\xef\xbb\xbf")
-    if b"\r" in data:
-        data = data.replace(b"\r\n", b"\n").removesuffix(b"\r")
-    if data in (b"", b"\n"):
+    fields, counts = arity, []
+    for block in _blocks(file):
+        if fields is None:
+            first = block.find(b"\n")
+            fields = (block if first < 0 else block[:first]).count(sep.encode()) + 1
+        lines = _shape(block, sep, fields)
+        if lines is None:
+            return None
+        counts.append(lines)
+    if not counts:  # an empty file
         return None
-    ends = data.endswith(b"\n")  # copies of the whole file are made only where needed, not to drop this newline
+    file.seek(0)
+    limit = sys.get_int_max_str_digits()
+    sys.set_int_max_str_digits(MAX_DIGITS)
+    try:
+        return Rows(chain.from_iterable(map(_block_rows, _blocks(file), counts, repeat(sep), repeat(fields))))
+    except _NotPlain:
+        return None
+    finally:
+        sys.set_int_max_str_digits(limit)
+
+
+class _NotPlain(Exception):
+    """A block of the integer reader's second pass that JSON refuses (e.g. `007`): the careful reader reads the file."""
+
+
+def _blocks(file: BinaryIO) -> Iterator[bytes]:
+    """The file's bytes from its start, about CHUNK_BYTES at a time, each block ending at the end of a
+    line (the last one at the end of the file), without a byte-order mark and with CRLF as LF: the
+    blocks, joined, are the file the careful reader reads. A CRLF never spans two blocks; no block is empty."""
+    first, pieces = True, []
+    while piece := file.read(CHUNK_BYTES):
+        cut = piece.rfind(b"\n") + 1
+        if not cut:  # a line longer than a chunk: kept in pieces, joined once
+            pieces.append(piece)
+            continue
+        pieces.append(piece[:cut])
+        if block := _clean(b"".join(pieces), first):
+            yield block
+        first, pieces = False, [piece[cut:]]
+    if block := _clean(b"".join(pieces), first):
+        yield block
+
+
+def _clean(block: bytes, first: bool) -> bytes:
+    if first:
+        block = block.removeprefix(b"\xef\xbb\xbf")
+    if b"\r" in block:
+        block = block.replace(b"\r\n", b"\n").removesuffix(b"\r")  # only the file's last block can end in \r
+    return block
+
+
+def _shape(block: bytes, sep: str, fields: int) -> int | None:
+    """The number of lines of `block` if each holds `fields` fields of digits and minus signs only, else None."""
+    if block == b"\n":
+        return None
+    ends = block.endswith(b"\n")
     # What is left without the digits and minus signs must be the separators and newlines of lines of
     # `fields` fields: any other byte (a lone \r, a quote, a letter, a space) is left too, and fails this.
-    marks = data.translate(None, b"0123456789-")
-    first = marks.find(b"\n")
-    fields = arity if arity is not None else (len(marks) if first < 0 else first) + 1
+    marks = block.translate(None, b"0123456789-")
     line = sep.encode() * (fields - 1) + b"\n"
     lines = marks.count(b"\n") + (not ends)
     if len(marks) + (not ends) != len(line) * lines or marks != (line * lines)[:len(marks)]:
         return None  # a line with another number of fields
-    del marks
+    return lines
+
+
+def _block_rows(block: bytes, lines: int, sep: str, fields: int) -> Iterator[tuple]:
+    """The rows of one block of `lines` lines that passed `_shape`, or _NotPlain."""
+    ends = block.endswith(b"\n")
     # Each newline becomes a comma as each separator does; after a final newline a 0 closes the array, dropped below.
-    text = b"".join((b"[", data.translate(_TO_COMMAS[sep]), b"0]" if ends else b"]"))
-    del data
-    limit = sys.get_int_max_str_digits()
-    sys.set_int_max_str_digits(MAX_DIGITS)
     try:
-        values = json.loads(text)
+        values = json.loads(b"".join((b"[", block.translate(_TO_COMMAS[sep]), b"0]" if ends else b"]")))
     except ValueError:  # JSONDecodeError, or an integer of more than MAX_DIGITS digits
-        return None
-    finally:
-        sys.set_int_max_str_digits(limit)
-    del text
+        raise _NotPlain from None
     if ends:
         values.pop()
-    if len(values) != fields * lines:  # cannot happen: each line has `fields` non-empty fields
-        return None
-    return Rows(zip(*[iter(values)] * fields))
+    if len(values) != fields * lines:  # each line has `fields` non-empty fields, unless the file changed meanwhile
+        raise _NotPlain
+    return zip(*[iter(values)] * fields)
 
 
-def _read_bytes(path: Path, shown: str, span: Span | None) -> bytes:
+@contextmanager
+def _opened(path: Path, shown: str, span: Span | None) -> Iterator[BinaryIO]:
+    """The fact file, open for reading; a read that fails inside is an InputError too."""
     try:
         if path.is_dir():
             raise InputError(f"{shown} is a directory, not a fact file", span)
@@ -191,12 +253,17 @@ def _read_bytes(path: Path, shown: str, span: Span | None) -> bytes:
         if size > MAX_FILE_BYTES:
             raise InputError(f"{shown} has {size:,} bytes, more than a fact file may ({MAX_FILE_BYTES:,})", span,
                              hint="split it into several files, or keep the data in a database")
-        return path.read_bytes()
+        file = path.open("rb", buffering=0)
     except FileNotFoundError:
         raise InputError(f"no such fact file: {shown}", span, hint="check the path; an #input path is relative "
                          "to the file holding the directive" if span else "check the path") from None
     except OSError as exc:
         raise InputError(f"cannot read {shown}: {exc.strerror}", span) from None
+    with file:
+        try:
+            yield file
+        except OSError as exc:
+            raise InputError(f"cannot read {shown}: {exc.strerror}", span) from None
 
 
 def _text(text: str, shown: str, arity: int | None, pred: str, where: Span | None, sep: str) -> Rows:
