@@ -37,6 +37,7 @@ from contextlib import contextmanager
 
 
 _keeping: int | None = None  # freeze after a kept pause leaving this many new tracked objects; None: never
+_froze = False  # whether a pause here froze objects: then `_promote` has nothing to do, and need not count them
 
 
 def keep_built(on: bool = True, at_least: int = 1_000_000) -> None:
@@ -53,8 +54,8 @@ def keep_built(on: bool = True, at_least: int = 1_000_000) -> None:
     True
     >>> keep_built(False); gc.unfreeze()
     """
-    global _keeping
-    _keeping = at_least if on else None
+    global _keeping, _froze
+    _keeping, _froze = (at_least if on else None), False
 
 
 @contextmanager
@@ -75,7 +76,9 @@ def paused(keep: bool = False) -> Iterator[None]:
     try:
         yield
         if keep and _keeping is not None and gc.get_count()[0] >= _keeping:
+            global _froze
             gc.freeze()  # the young generation's count: tracked objects made since the last collection
+            _froze = True
     finally:
         if enabled:
             _promote()
@@ -88,9 +91,11 @@ def _promote() -> None:
     What the body built is still in the youngest generation, and the first collection after the
     pause would walk all of it (0.1-0.5 s after a plan's search, more than the search saves).
     `freeze` then `unfreeze` moves the lists of tracked objects as a whole; they stay collectable,
-    by the next full collection. Left alone when someone else holds objects frozen (`gc.freeze`),
-    which `unfreeze` would release.
+    by the next full collection. Left alone when objects are held frozen (`gc.freeze`, by a pause
+    here or by someone else), which `unfreeze` would release. `gc.get_freeze_count` walks every
+    frozen object to count them (5 million input facts: 0.26 s at each pause), so after a freeze of
+    our own it is not asked again.
     """
-    if gc.get_freeze_count() == 0:
+    if not _froze and gc.get_freeze_count() == 0:
         gc.freeze()
         gc.unfreeze()

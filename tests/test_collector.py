@@ -61,3 +61,23 @@ def test_the_library_never_freezes_and_an_opted_in_process_freezes_only_what_a_k
     finally:
         collector.keep_built(False)
         gc.unfreeze()
+
+
+def test_after_a_freeze_of_its_own_a_pause_does_not_count_the_frozen_objects(monkeypatch):
+    # gc.get_freeze_count walks every frozen object (millions after loading facts); a pause after a
+    # freeze of crl's own knows without asking that objects are frozen, and leaves them so.
+    gc.unfreeze()
+    collector.keep_built(at_least=0)
+    try:
+        with collector.paused(keep=True):
+            built = [(i, -i) for i in range(1000)]
+        frozen = gc.get_freeze_count()
+        assert frozen >= len(built)
+        with monkeypatch.context() as patch:
+            patch.setattr(gc, "get_freeze_count", lambda: pytest.fail("counted the frozen objects"))
+            with collector.paused():
+                pass
+        assert gc.get_freeze_count() == frozen and gc.isenabled()
+    finally:
+        collector.keep_built(False)
+        gc.unfreeze()
