@@ -211,10 +211,18 @@ class _Writer:
             self.emit(f"{', '.join(self.var(a.name) for a in fresh)}, = {f}")
             bound.update(a.name for a in fresh)
             return
+        # The tests on constants and on variables bound before come first, so that a fact failing one
+        # binds nothing: a scan of 5 million facts for `edge(X, 1)` spends a tenth of its time binding X.
+        before = set(bound)
         for p, arg in enumerate(lit.args):
             if step.source == "facts" and p in step.bound:
                 continue  # guaranteed by the index lookup
-            if isinstance(arg, n.Const) or arg.name in bound:
+            if isinstance(arg, n.Const) or arg.name in before:
+                self.emit(f"if {f}[{p}] != {self.expr(arg)[0]}: continue")
+        for p, arg in enumerate(lit.args):
+            if isinstance(arg, n.Const) or arg.name in before:
+                continue
+            if arg.name in bound:  # a variable this atom repeats: p(X, X)
                 self.emit(f"if {f}[{p}] != {self.expr(arg)[0]}: continue")
             else:
                 self.emit(f"{self.var(arg.name)} = {f}[{p}]")
