@@ -27,6 +27,7 @@ from crl.program.strata import Strata, stratify
 from crl.syntax import nodes as n
 from crl.syntax.include import load_items
 from crl.syntax.parse import parse_text
+from crl.syntax.plain import parse_plain
 
 
 class Program:
@@ -419,7 +420,8 @@ def _dynamics_items_cached() -> tuple[n.Item, ...]:
     from crl import grid
 
     text = grid.dynamics_source()
-    return parse_text(text, Source(DYNAMICS_NAME, text)).items
+    source = Source(DYNAMICS_NAME, text)
+    return (parse_plain(text, source) or parse_text(text, source)).items
 
 
 def _dynamics_items() -> list[n.Item]:

@@ -1,0 +1,166 @@
+"""A reader for plain rule files, the shape of the files crl ships: the same nodes as the parser, without lark.
+
+Owns: `parse_plain`, which reads text made only of rules `head :- body.` whose literals are
+atoms, `not` atoms and one comparison of arithmetic terms (variables, integers, lowercase
+symbols, binary operators, no parentheses), with `%` comments; and which gives up (returns
+None) on anything else: facts, strings, parentheses in terms, unary minus, `/`, `?-`,
+directives, grid blocks, other comments, reserved words out of place, or any text that does
+not follow the grammar. The caller then parses with lark, which also reports every error.
+Does not own: errors or the grammar (grammars/crl.lark, crl/syntax/parse.py).
+
+Why: lark takes ~40 ms to parse the 63 lines of the shipped dynamics, paid on every world.
+
+Invariant: when it returns a module, that module equals, node for node and span for span
+(texts included), what `parse_text` makes of the same text; tests/test_syntax_plain.py
+checks it on every shipped rule file and on generated programs.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+
+from crl.errors import Source, Span
+from crl.syntax import nodes as n
+
+_TOKEN = re.compile(r"(?P<ws>[ \t\f\r\n]+)|(?P<comment>%[^\n]*)|(?P<var>[A-Z_][A-Za-z0-9_]*)"
+                    r"|(?P<name>[a-z][A-Za-z0-9_]*)|(?P<int>[0-9]+)|(?P<punct>:-|!=|<=|>=|[<>=.,()+*-])")
+_CMP = frozenset({"=", "!=", "<", "<=", ">", ">="})
+# Binary operators and how tight each binds, as in the grammar; all associate to the left.
+_BINARY = {"bor": 1, "bxor": 2, "band": 3, "bshl": 4, "bshr": 4, "+": 5, "-": 5, "*": 6, "mod": 6}
+_MAX_DIGITS = 4000  # crl/syntax/parse.py's MAX_DIGITS: a longer literal is lark's to report
+
+
+class _GiveUp(Exception):
+    pass
+
+
+def _tokens(text: str) -> list[tuple[str, str, int, int, int]] | None:
+    """(kind, text, offset, line, column) of each token, columns from 1; None at a character it does not read."""
+    out = []
+    pos, line, line_start = 0, 1, 0
+    match = _TOKEN.match
+    while pos < len(text):
+        found = match(text, pos)
+        if found is None:
+            return None
+        kind, value = found.lastgroup, found.group()
+        if kind == "ws":
+            newlines = value.count("\n")
+            if newlines:
+                line += newlines
+                line_start = pos + value.rindex("\n") + 1
+        elif kind != "comment":
+            if kind == "name" and value in n.RESERVED:
+                kind = "reserved"
+            out.append((kind if kind != "punct" else value, value, pos, line, pos - line_start + 1))
+        pos = found.end()
+    return out
+
+
+def parse_plain(text: str, source: Source) -> n.Module | None:
+    """The module of `text` if it is plain rules, else None (then parse it with `parse_text`).
+
+    >>> from crl.errors import Source
+    >>> [str(item) for item in parse_plain("p(X) :- q(X), not r(X), X != a.", Source("p", "")).items]
+    ['p(X) :- q(X), not r(X), X != a.']
+    >>> parse_plain('p("a").', Source("p", "")) is None
+    True
+    """
+    tokens = _tokens(text)
+    if tokens is None:
+        return None
+    try:
+        items = _Reader(tokens, source, text).items()
+    except _GiveUp:
+        return None
+    return n.Module(source.name, tuple(items))
+
+
+class _Reader:
+    """Recursive descent over the tokens; every node comes with its first and last token."""
+
+    def __init__(self, tokens, source: Source, text: str):
+        self.tokens = tokens
+        self.at = 0
+        self.source = source
+        self.text = text
+
+    def peek(self, ahead: int = 0) -> str:
+        i = self.at + ahead
+        return self.tokens[i][0] if i < len(self.tokens) else "$END"
+
+    def take(self, kind: str | None = None):
+        if self.at >= len(self.tokens) or (kind is not None and self.tokens[self.at][0] != kind):
+            raise _GiveUp
+        self.at += 1
+        return self.tokens[self.at - 1]
+
+    def span(self, first, last) -> Span:
+        return Span(self.source, first[3], first[4], last[3], last[4] + len(last[1]))
+
+    def items(self) -> list[n.Rule]:
+        out = []
+        while self.at < len(self.tokens):
+            head, first, _ = self.atom()
+            self.take(":-")  # a fact: the parser's, which also lifts plain fact lines
+            body = [self.literal()[0]]
+            while self.peek() == ",":
+                self.take()
+                body.append(self.literal()[0])
+            last = self.take(".")
+            text = self.text[first[2]:last[2] + 1]
+            out.append(n.Rule(head, tuple(body), self.span(first, last), text))
+        return out
+
+    def atom(self):
+        first = self.take("name")
+        name = sys.intern(first[1])
+        if self.peek() != "(":
+            return n.Atom(name, (), self.span(first, first)), first, first
+        self.take()
+        args = [self.term()[0]]
+        while self.peek() == ",":
+            self.take()
+            args.append(self.term()[0])
+        last = self.take(")")
+        return n.Atom(name, tuple(args), self.span(first, last)), first, last
+
+    def literal(self):
+        kind = self.peek()
+        if kind == "reserved" and self.tokens[self.at][1] == "not":
+            first = self.take()
+            atom, _, last = self.atom()
+            return n.Negation(atom, self.span(first, last)), first, last
+        if kind == "name" and self.peek(1) in ("(", ",", "."):
+            return self.atom()
+        left, first, _ = self.term()
+        op = self.take()
+        if op[0] not in _CMP:
+            raise _GiveUp
+        right, _, last = self.term()
+        return n.Comparison(op[1], left, right, self.span(first, last)), first, last
+
+    def term(self, loosest: int = 1):
+        left, first, last = self.primary()
+        while True:
+            token = self.tokens[self.at] if self.at < len(self.tokens) else None
+            op = None if token is None else token[1] if token[0] in ("reserved", "+", "-", "*") else None
+            tightness = _BINARY.get(op, 0)
+            if tightness < loosest:
+                return left, first, last
+            self.take()
+            right, _, last = self.term(tightness + 1)
+            left = n.Binary(op, left, right, self.span(first, last))
+
+    def primary(self):
+        token = self.take()
+        kind, value = token[0], token[1]
+        span = self.span(token, token)
+        if kind == "var":
+            return n.Var(value, span), token, token
+        if kind == "name":
+            return n.Const(sys.intern(value), span), token, token
+        if kind == "int" and len(value) <= _MAX_DIGITS:
+            return n.Const(int(value), span), token, token
+        raise _GiveUp
