@@ -1,7 +1,8 @@
 """The plain-rules reader (crl/syntax/plain.py) against the lark parser: the same nodes, spans and texts, or nothing.
 
-The reader exists so that the shipped dynamics are not parsed by lark on every run; whatever it
-returns must be exactly what `parse_text` returns, down to each node's span and each rule's text,
+The reader exists so that the shipped dynamics and plain worlds (rules and a map) are not parsed by
+lark on every run; whatever it returns must be exactly what lark's parse returns (`_lark_parse`:
+`parse_text` with the reader switched off), down to each node's span and each rule's text,
 since spans reach error messages and proofs. Checked on every shipped rule file and on generated
 texts, some of which the reader must refuse (facts, strings, parentheses, odd tokens, errors).
 """
@@ -19,6 +20,7 @@ from hypothesis import strategies as st
 from crl import grid
 from crl.errors import CrlError, Source, Span
 from crl.program.program import DYNAMICS_NAME, _dynamics_items
+from crl.syntax import parse
 from crl.syntax.parse import parse_text
 from crl.syntax.plain import parse_plain
 
@@ -45,15 +47,26 @@ def difference(a, b, path: str = "module") -> str | None:
     return None if a == b and type(a) is type(b) else f"{path}: {a!r} vs {b!r}"
 
 
+def _lark_parse(text: str, source: Source):
+    original = parse.parse_plain
+    parse.parse_plain = lambda text, source: None
+    try:
+        return parse_text(text, source)
+    finally:
+        parse.parse_plain = original
+
+
 def agrees(text: str) -> bool:
-    """Assert the reader's module is the parser's (or that it refused); whether it read the text."""
+    """Assert the reader's module is lark's (or that it refused, and `parse_text` is lark's); whether it read the text."""
     source = Source("t.crl", text)
     fast = parse_plain(text, source)
     try:
-        slow = parse_text(text, source)
+        slow = _lark_parse(text, source)
     except CrlError:
         assert fast is None, f"the reader accepted text the parser rejects: {text!r}"
         return False
+    found = difference(parse_text(text, source), slow)
+    assert found is None, f"parse_text: {found} in {text!r}"
     if fast is None:
         return False
     found = difference(fast, slow)
@@ -73,7 +86,13 @@ def test_the_shipped_dynamics_are_read_without_lark_and_the_same(parts):
 
 def test_the_dynamics_every_world_gets_are_lark_s_parse():
     text = grid.dynamics_source()
-    assert difference(tuple(_dynamics_items()), parse_text(text, Source(DYNAMICS_NAME, text)).items) is None
+    assert difference(tuple(_dynamics_items()), _lark_parse(text, Source(DYNAMICS_NAME, text)).items) is None
+
+
+def test_a_generated_maze_is_read_without_lark():
+    import gridgen
+
+    assert agrees(gridgen.to_crl(gridgen.maze_map(21, 2, 3), "generated"))
 
 
 VARIABLES = st.sampled_from(["X", "Y", "Y2", "_", "_Q", "M"])
@@ -107,10 +126,16 @@ def literals(draw) -> str:
     return f"{draw(terms())}{draw(GAPS)}{draw(st.sampled_from(['=', '!=', '<', '<=', '>', '>=']))}{draw(GAPS)}{draw(terms())}"
 
 
+MAPS = st.sampled_from(["#S.G#", "\n#S.G#\n", "  \n#S\n.G\n", "S.aA\n\n#G", "", " p(1).\n% q\n", "#S\tG  "])
+
+
 @st.composite
 def plain_rules(draw) -> str:
     rules = []
     for _ in range(draw(st.integers(1, 4))):
+        if draw(st.integers(0, 4)) == 0:
+            rules.append(draw(GAPS) + "grid" + draw(st.sampled_from(["", " ", "\t"])) + "{" + draw(MAPS) + "}")
+            continue
         body = f",{draw(GAPS)}".join(draw(st.lists(literals(), min_size=1, max_size=4)))
         rules.append(f"{draw(GAPS)}{draw(atoms())}{draw(GAPS)}:-{draw(GAPS)}{body}{draw(GAPS)}.")
     return draw(GAPS).join(rules) + draw(GAPS)
@@ -124,7 +149,8 @@ def test_generated_plain_rules_are_read_the_same(text):
 # Bits of text outside the reader's language, or outside crl's: spliced into plain rules, each
 # must leave the reader refusing, or reading exactly what the parser reads.
 ODD = ["p(1).", 'p("a") :- q.', "(X)", "-X", "X / 2", "?- p.", "#include \"a.crl\"", "/* c */", "// c\n",
-       "not", "mod", "p()", "X = Y = Z", ":-", ".", ",", "X(Y)", "q :- X.", "1a", "é", "\"", "grid { S }", "(N < 2)"]
+       "not", "mod", "p()", "X = Y = Z", ":-", ".", ",", "X(Y)", "q :- X.", "1a", "é", "\"", "grid { S }", "(N < 2)",
+       "grid {", "}", "grid", "mygrid {S}", "grid {\nS\n}", "legend \"~\" lava.", "one_of { a }", "\r\n"]
 
 
 @given(plain_rules(), st.sampled_from(ODD), st.data())

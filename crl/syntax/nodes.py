@@ -14,7 +14,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 
-from crl.errors import Span
+from crl.errors import Source, Span
 
 Value = int | str
 
@@ -218,6 +218,23 @@ class GridBlock:
     text: str
     origin: Span
     span: Span | None = field(default=None, compare=False)
+
+
+def grid_block(token: str, source: Source, line: int, col: int, span: Span | None) -> GridBlock:
+    """The block of a `grid { ... }` token that starts at `line`:`col` of `source`.
+
+    >>> grid_block("grid {\\n#S.G#\\n}", Source("w.crl", ""), 2, 1, None).origin
+    Span(source=Source('w.crl'), line=3, col=1, end_line=3, end_col=2)
+    """
+    brace = token.index("{")
+    inner = token[brace + 1:-1]
+    # The map starts on the line after `grid {` when nothing but blanks follows the brace.
+    head, newline, rest = inner.partition("\n")
+    if head.strip() or not newline:
+        map_text, line, col = inner, line, col + brace + 1
+    else:
+        map_text, line, col = rest, line + token[:brace].count("\n") + 1, 1
+    return GridBlock(map_text, Span(source, line, col, line, col + 1), span)
 
 
 @dataclass(frozen=True)

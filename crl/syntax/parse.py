@@ -11,22 +11,25 @@ rule without a method fails loudly instead of leaking a lark Tree.
 from __future__ import annotations
 
 import gc
-import hashlib
 import heapq
 import os
 import re
 import stat
 import sys
-import tempfile
 from functools import cache
-from importlib import resources
 from pathlib import Path
-
-import lark
-from lark import Lark, Token, Transformer, v_args
+from typing import TYPE_CHECKING
 
 from crl.errors import ParseError, Source, Span, span_of
 from crl.syntax import nodes as n
+from crl.syntax.plain import parse_plain
+
+if TYPE_CHECKING:
+    import lark
+    from lark import Lark, Token
+
+# lark, hashlib and tempfile are imported where they are used: a text the plain reader reads (every
+# shipped rule file, a world of rules and a map) needs none of them, and they cost ~80 ms a run.
 
 
 def grammar_text() -> str:
@@ -34,6 +37,8 @@ def grammar_text() -> str:
     checkout = Path(__file__).resolve().parents[2] / "grammars" / "crl.lark"
     if checkout.is_file():
         return checkout.read_text(encoding="utf-8")
+    from importlib import resources
+
     return resources.files("crl.grammars").joinpath("crl.lark").read_text(encoding="utf-8")
 
 
@@ -48,6 +53,11 @@ def _parser() -> Lark:
     Its name carries a digest of the grammar, the options and the lark and Python versions, so
     a stale cache is never read. Without such a folder crl builds the tables each time.
     """
+    import hashlib
+
+    import lark
+    from lark import Lark
+
     text = grammar_text()
     options = dict(parser="lalr", propagate_positions=True, maybe_placeholders=True)
     folder = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "crl"
@@ -64,6 +74,8 @@ def _parser() -> Lark:
         pass
     parser = Lark(text, **options)
     try:
+        import tempfile
+
         handle, temporary = tempfile.mkstemp(dir=folder, prefix=".grammar-", suffix=".tmp")
         try:
             with os.fdopen(handle, "wb") as stream:
@@ -153,131 +165,128 @@ def _unescape(literal: str, span: Span | None = None) -> str:
 _HEX = frozenset("0123456789abcdefABCDEF")
 
 
-@v_args(meta=True, inline=True)
-class _ToNodes(Transformer):
-    """One method per grammar alias; each builds one node with its span."""
+@cache
+def _to_nodes() -> type:
+    """The Transformer class, made when lark is first needed."""
+    from lark import Transformer, v_args
 
-    def __init__(self, source: Source, text: str):
-        super().__init__()
-        self.source = source
-        self.text = text  # what lark parsed: the source with plain fact lines blanked, same line numbers
+    @v_args(meta=True, inline=True)
+    class _ToNodes(Transformer):
+        """One method per grammar alias; each builds one node with its span."""
 
-    def __default__(self, data, children, meta):
-        raise AssertionError(f"grammar rule {data!r} has no Transformer method")
+        def __init__(self, source: Source, text: str):
+            super().__init__()
+            self.source = source
+            self.text = text  # what lark parsed: the source with plain fact lines blanked, same line numbers
 
-    def _span(self, meta) -> Span | None:
-        if getattr(meta, "empty", True):
-            return None
-        return Span(self.source, meta.line, meta.column, meta.end_line, meta.end_column)
+        def __default__(self, data, children, meta):
+            raise AssertionError(f"grammar rule {data!r} has no Transformer method")
 
-    def _tok(self, token: Token) -> Span:
-        return Span(self.source, token.line, token.column, token.end_line, token.end_column)
+        def _span(self, meta) -> Span | None:
+            if getattr(meta, "empty", True):
+                return None
+            return Span(self.source, meta.line, meta.column, meta.end_line, meta.end_column)
 
-    def _text(self, meta) -> str:
-        return self.text[meta.start_pos:meta.end_pos]
+        def _tok(self, token: Token) -> Span:
+            return Span(self.source, token.line, token.column, token.end_line, token.end_column)
 
-    def start(self, meta, *items):
-        return tuple(items)
+        def _text(self, meta) -> str:
+            return self.text[meta.start_pos:meta.end_pos]
 
-    # items
-    def rule(self, meta, head, body):
-        return n.Rule(head, body, self._span(meta), self._text(meta))
+        def start(self, meta, *items):
+            return tuple(items)
 
-    def fact(self, meta, head):
-        return n.Rule(head, (), self._span(meta), self._text(meta))
+        # items
+        def rule(self, meta, head, body):
+            return n.Rule(head, body, self._span(meta), self._text(meta))
 
-    def query(self, meta, body):
-        return n.QueryItem(body, self._span(meta), self._text(meta))
+        def fact(self, meta, head):
+            return n.Rule(head, (), self._span(meta), self._text(meta))
 
-    def include(self, meta, path):
-        return n.Include(_unescape(path, self._tok(path)), self._span(meta))
+        def query(self, meta, body):
+            return n.QueryItem(body, self._span(meta), self._text(meta))
 
-    def input(self, meta, name, path):
-        return n.Input(name.pred, _unescape(path), self._span(meta))
+        def include(self, meta, path):
+            return n.Include(_unescape(path, self._tok(path)), self._span(meta))
 
-    def grid(self, meta, token):
-        text = str(token)
-        brace = text.index("{")
-        inner = text[brace + 1:-1]
-        # The map starts on the line after `grid {` when nothing but blanks follows the brace.
-        head, newline, rest = inner.partition("\n")
-        if head.strip() or not newline:
-            map_text, line, col = inner, token.line, token.column + brace + 1
-        else:
-            map_text, line, col = rest, token.line + text[:brace].count("\n") + 1, 1
-        origin = Span(self.source, line, col, line, col + 1)
-        return n.GridBlock(map_text, origin, self._span(meta))
+        def input(self, meta, name, path):
+            return n.Input(name.pred, _unescape(path), self._span(meta))
 
-    def legend(self, meta, _keyword, char, pred):
-        return n.Legend(_unescape(char, self._tok(char)), pred.pred, self._span(meta))
+        def grid(self, meta, token):
+            return n.grid_block(str(token), self.source, token.line, token.column, self._span(meta))
 
-    def legend_choice(self, meta, _keyword, char, name, *options):
-        if name.pred not in ("one_of", "one_cell"):
-            raise ParseError(f"a legend entry with options reads one_of(...) or one_cell(...), not {name.pred}(...)",
-                             name.span, hint='write e.g. legend "?" one_of("#", ".") or legend "s" one_cell("S", ".").')
-        return n.LegendChoice(_unescape(char), tuple(_unescape(o) for o in options), self._span(meta),
-                              one_cell=name.pred == "one_cell")
+        def legend(self, meta, _keyword, char, pred):
+            return n.Legend(_unescape(char, self._tok(char)), pred.pred, self._span(meta))
 
-    def one_of(self, meta, _keyword, *alternatives):
-        return n.OneOf(tuple(alternatives), self._span(meta))
+        def legend_choice(self, meta, _keyword, char, name, *options):
+            if name.pred not in ("one_of", "one_cell"):
+                raise ParseError(f"a legend entry with options reads one_of(...) or one_cell(...), not {name.pred}(...)",
+                                 name.span, hint='write e.g. legend "?" one_of("#", ".") or legend "s" one_cell("S", ".").')
+            return n.LegendChoice(_unescape(char), tuple(_unescape(o) for o in options), self._span(meta),
+                                  one_cell=name.pred == "one_cell")
 
-    def choice_atom(self, meta, name, *args):
-        return self.atom(meta, name, *args)
+        def one_of(self, meta, _keyword, *alternatives):
+            return n.OneOf(tuple(alternatives), self._span(meta))
 
-    def alternative(self, meta, *atoms):
-        return tuple(n.Rule(atom, (), atom.span, str(atom)) for atom in atoms)
+        def choice_atom(self, meta, name, *args):
+            return self.atom(meta, name, *args)
 
-    def body(self, meta, *literals):
-        return tuple(literals)
+        def alternative(self, meta, *atoms):
+            return tuple(n.Rule(atom, (), atom.span, str(atom)) for atom in atoms)
 
-    # literals
-    def negation(self, meta, atom):
-        return n.Negation(atom, self._span(meta))
+        def body(self, meta, *literals):
+            return tuple(literals)
 
-    def comparison(self, meta, left, op, right):
-        return n.Comparison(str(op), left, right, self._span(meta))
+        # literals
+        def negation(self, meta, atom):
+            return n.Negation(atom, self._span(meta))
 
-    def atom(self, meta, name, *args):
-        args = tuple(a for a in args if a is not None)
-        return n.Atom(name.pred, args, self._span(meta))
+        def comparison(self, meta, left, op, right):
+            return n.Comparison(str(op), left, right, self._span(meta))
 
-    def _reject_reserved(self, token: Token) -> None:
-        if str(token) in n.RESERVED:
-            raise ParseError(f"'{token}' is a reserved word and cannot name a predicate or a symbol",
-                             self._tok(token), hint=f'write "{token}" in double quotes to use it as a symbol')
+        def atom(self, meta, name, *args):
+            args = tuple(a for a in args if a is not None)
+            return n.Atom(name.pred, args, self._span(meta))
 
-    def name(self, meta, token):
-        # Reuses Atom as a carrier for a predicate name and its span.
-        self._reject_reserved(token)
-        return n.Atom(sys.intern(str(token)), (), self._tok(token))
+        def _reject_reserved(self, token: Token) -> None:
+            if str(token) in n.RESERVED:
+                raise ParseError(f"'{token}' is a reserved word and cannot name a predicate or a symbol",
+                                 self._tok(token), hint=f'write "{token}" in double quotes to use it as a symbol')
 
-    # terms
-    def variable(self, meta, token):
-        return n.Var(str(token), self._tok(token))
+        def name(self, meta, token):
+            # Reuses Atom as a carrier for a predicate name and its span.
+            self._reject_reserved(token)
+            return n.Atom(sys.intern(str(token)), (), self._tok(token))
 
-    def symbol(self, meta, token):
-        self._reject_reserved(token)
-        return n.Const(sys.intern(str(token)), self._tok(token))
+        # terms
+        def variable(self, meta, token):
+            return n.Var(str(token), self._tok(token))
 
-    def string(self, meta, token):
-        return n.Const(sys.intern(_unescape(str(token), self._tok(token))), self._tok(token))
+        def symbol(self, meta, token):
+            self._reject_reserved(token)
+            return n.Const(sys.intern(str(token)), self._tok(token))
 
-    def integer(self, meta, token):
-        return n.Const(_integer(str(token), self._tok(token)), self._tok(token))
+        def string(self, meta, token):
+            return n.Const(sys.intern(_unescape(str(token), self._tok(token))), self._tok(token))
 
-    def neg(self, meta, operand):
-        if isinstance(operand, n.Const) and isinstance(operand.value, int):
-            return n.Const(-operand.value, self._span(meta))
-        return n.Negate(operand, self._span(meta))
+        def integer(self, meta, token):
+            return n.Const(_integer(str(token), self._tok(token)), self._tok(token))
 
-    def _binary(op):
-        def build(self, meta, left, right):
-            return n.Binary(op, left, right, self._span(meta))
-        return build
+        def neg(self, meta, operand):
+            if isinstance(operand, n.Const) and isinstance(operand.value, int):
+                return n.Const(-operand.value, self._span(meta))
+            return n.Negate(operand, self._span(meta))
 
-    add, sub, mul, div, mod = _binary("+"), _binary("-"), _binary("*"), _binary("/"), _binary("mod")
-    band, bor, bxor, bshl, bshr = _binary("band"), _binary("bor"), _binary("bxor"), _binary("bshl"), _binary("bshr")
-    del _binary
+        def _binary(op):
+            def build(self, meta, left, right):
+                return n.Binary(op, left, right, self._span(meta))
+            return build
+
+        add, sub, mul, div, mod = _binary("+"), _binary("-"), _binary("*"), _binary("/"), _binary("mod")
+        band, bor, bxor, bshl, bshr = _binary("band"), _binary("bor"), _binary("bxor"), _binary("bshl"), _binary("bshr")
+        del _binary
+
+    return _ToNodes
 
 
 # A line holding exactly one ground fact of integers and bare symbols, e.g. `edge(12, b).`
@@ -378,13 +387,18 @@ def parse_text(text: str, source: str | Source = "inline") -> n.Module:
     ['p(X) :- q(X, _), X != a.']
     """
     src = source if isinstance(source, Source) else Source(source, text)
+    plain = parse_plain(text, src)  # the same module, when the text is plain rules and maps
+    if plain is not None:
+        return plain
+    import lark
+
     rest, facts = _split_facts(text, src)
     try:
         tree = _parser().parse(rest)
     except lark.exceptions.UnexpectedInput as exc:
         raise _parse_error(exc, src, rest) from None
     try:
-        items = _ToNodes(src, rest).transform(tree)
+        items = _to_nodes()(src, rest).transform(tree)
     except lark.exceptions.VisitError as exc:
         raise exc.orig_exc from None
     except RecursionError:
@@ -414,6 +428,8 @@ def _respan(span: Span, source: Source) -> Span:
 
 
 def _parse_error(exc: lark.exceptions.UnexpectedInput, src: Source, text: str) -> ParseError:
+    import lark
+
     # Offsets are into `text`, which has the same lines as the source (plain facts blanked, and
     # never the line of the error): positions are read from it, the excerpt and hint from the source.
     original, src = src, Source(src.name, text) if text != src.text else src

@@ -1,6 +1,6 @@
 """A reader for plain rule files, the shape of the files crl ships: the same nodes as the parser, without lark.
 
-Owns: `parse_plain`, which reads text made only of rules `head :- body.` whose literals are
+Owns: `parse_plain`, which reads text made only of grid blocks and rules `head :- body.` whose literals are
 atoms, `not` atoms and one comparison of arithmetic terms (variables, integers, lowercase
 symbols, binary operators, no parentheses), with `%` comments; and which gives up (returns
 None) on anything else: facts, strings, parentheses in terms, unary minus, `/`, `?-`,
@@ -23,7 +23,7 @@ import sys
 from crl.errors import Source, Span
 from crl.syntax import nodes as n
 
-_TOKEN = re.compile(r"(?P<ws>[ \t\f\r\n]+)|(?P<comment>%[^\n]*)|(?P<var>[A-Z_][A-Za-z0-9_]*)"
+_TOKEN = re.compile(r"(?P<ws>[ \t\f\r\n]+)|(?P<comment>%[^\n]*)|(?P<grid>grid[ \t]*\{[^}]*\})|(?P<var>[A-Z_][A-Za-z0-9_]*)"
                     r"|(?P<name>[a-z][A-Za-z0-9_]*)|(?P<int>[0-9]+)|(?P<punct>:-|!=|<=|>=|[<>=.,()+*-])")
 _CMP = frozenset({"=", "!=", "<", "<=", ">", ">="})
 # Binary operators and how tight each binds, as in the grammar; all associate to the left.
@@ -35,27 +35,29 @@ class _GiveUp(Exception):
     pass
 
 
-def _tokens(text: str) -> list[tuple[str, str, int, int, int]] | None:
-    """(kind, text, offset, line, column) of each token, columns from 1; None at a character it does not read."""
-    out = []
+def _tokens(text: str):
+    """(kind, text, offset, line, column, end line, end column) of each token, columns from 1 (the end's
+    exclusive), as lark counts them; `_GiveUp` at a character it does not read. Lazily, so that a
+    file of facts is given up at its first fact, not after reading it all."""
     pos, line, line_start = 0, 1, 0
     match = _TOKEN.match
     while pos < len(text):
         found = match(text, pos)
         if found is None:
-            return None
+            raise _GiveUp
         kind, value = found.lastgroup, found.group()
-        if kind == "ws":
-            newlines = value.count("\n")
-            if newlines:
-                line += newlines
-                line_start = pos + value.rindex("\n") + 1
-        elif kind != "comment":
+        newlines = value.count("\n") if kind in ("ws", "grid") else 0
+        if kind not in ("ws", "comment"):
             if kind == "name" and value in n.RESERVED:
                 kind = "reserved"
-            out.append((kind if kind != "punct" else value, value, pos, line, pos - line_start + 1))
+            col = pos - line_start + 1
+            # A map is the one token that may span lines; its end column counts from its last line.
+            end = (line + newlines, len(value) - value.rindex("\n")) if newlines else (line, col + len(value))
+            yield (kind if kind != "punct" else value, value, pos, line, col, *end)
+        if newlines:
+            line += newlines
+            line_start = pos + value.rindex("\n") + 1
         pos = found.end()
-    return out
 
 
 def parse_plain(text: str, source: Source) -> n.Module | None:
@@ -67,11 +69,8 @@ def parse_plain(text: str, source: Source) -> n.Module | None:
     >>> parse_plain('p("a").', Source("p", "")) is None
     True
     """
-    tokens = _tokens(text)
-    if tokens is None:
-        return None
     try:
-        items = _Reader(tokens, source, text).items()
+        items = _Reader(_tokens(text), source, text).items()
     except _GiveUp:
         return None
     return n.Module(source.name, tuple(items))
@@ -81,27 +80,42 @@ class _Reader:
     """Recursive descent over the tokens; every node comes with its first and last token."""
 
     def __init__(self, tokens, source: Source, text: str):
-        self.tokens = tokens
+        self.tokens: list[tuple] = []
+        self.more = tokens
         self.at = 0
         self.source = source
         self.text = text
 
-    def peek(self, ahead: int = 0) -> str:
+    def token(self, ahead: int = 0) -> tuple | None:
         i = self.at + ahead
-        return self.tokens[i][0] if i < len(self.tokens) else "$END"
+        while len(self.tokens) <= i:
+            token = next(self.more, None)
+            if token is None:
+                return None
+            self.tokens.append(token)
+        return self.tokens[i]
+
+    def peek(self, ahead: int = 0) -> str:
+        token = self.token(ahead)
+        return token[0] if token is not None else "$END"
 
     def take(self, kind: str | None = None):
-        if self.at >= len(self.tokens) or (kind is not None and self.tokens[self.at][0] != kind):
+        token = self.token()
+        if token is None or (kind is not None and token[0] != kind):
             raise _GiveUp
         self.at += 1
-        return self.tokens[self.at - 1]
+        return token
 
     def span(self, first, last) -> Span:
-        return Span(self.source, first[3], first[4], last[3], last[4] + len(last[1]))
+        return Span(self.source, first[3], first[4], last[5], last[6])
 
-    def items(self) -> list[n.Rule]:
+    def items(self) -> list[n.Rule | n.GridBlock]:
         out = []
-        while self.at < len(self.tokens):
+        while self.peek() != "$END":
+            if self.peek() == "grid":
+                token = self.take()
+                out.append(n.grid_block(token[1], self.source, token[3], token[4], self.span(token, token)))
+                continue
             head, first, _ = self.atom()
             self.take(":-")  # a fact: the parser's, which also lifts plain fact lines
             body = [self.literal()[0]]
@@ -128,7 +142,7 @@ class _Reader:
 
     def literal(self):
         kind = self.peek()
-        if kind == "reserved" and self.tokens[self.at][1] == "not":
+        if kind == "reserved" and self.token()[1] == "not":
             first = self.take()
             atom, _, last = self.atom()
             return n.Negation(atom, self.span(first, last)), first, last
@@ -144,7 +158,7 @@ class _Reader:
     def term(self, loosest: int = 1):
         left, first, last = self.primary()
         while True:
-            token = self.tokens[self.at] if self.at < len(self.tokens) else None
+            token = self.token()
             op = None if token is None else token[1] if token[0] in ("reserved", "+", "-", "*") else None
             tightness = _BINARY.get(op, 0)
             if tightness < loosest:
