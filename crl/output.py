@@ -19,12 +19,14 @@ import errno
 import os
 import stat
 import sys
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
-from typing import IO
 
 from crl.errors import UsageError
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING; typing and tempfile cost a run that writes nothing ~15 ms
+if TYPE_CHECKING:
+    from typing import IO
 
 STDOUT = "<stdout>"
 
@@ -101,6 +103,8 @@ def writing(path: str | os.PathLike | None) -> Iterator[_Sink]:
         except OSError as err:
             raise _cannot(name, err) from None
         return
+    import tempfile
+
     try:
         fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     except OSError as err:

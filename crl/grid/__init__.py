@@ -12,12 +12,16 @@ against an independent breadth-first search).
 
 from __future__ import annotations
 
-from importlib import resources
+from pathlib import Path
 
 from crl.grid.decode import VOCABULARY, cell_facts, changed_facts, decode, facts, redraw, relations
 from crl.grid.render import events, moves_of, render_svg, render_text
 from crl.grid.simulator import REASONS, Replay, Simulator, State
 from crl.grid.world import DIRECTIONS, MOVES, World
+
+_DYNAMICS = Path(__file__).with_name("dynamics.crl")
+"""The shipped dynamics, beside this module (a file, not read through importlib.resources, which
+imports ~20 ms of modules that a run needs for nothing else)."""
 
 DYNAMICS_PARTS = ("reach", "plan")
 """The parts of `dynamics.crl`: the monotone knowledge Gamma, and the search over states."""
@@ -25,7 +29,7 @@ DYNAMICS_PARTS = ("reach", "plan")
 
 def dynamics_path() -> str:
     """The file name of the shipped dynamics, for messages and proof sources."""
-    return str(resources.files(__package__).joinpath("dynamics.crl"))
+    return str(_DYNAMICS)
 
 
 def dynamics_source(parts: tuple[str, ...] = DYNAMICS_PARTS) -> str:
@@ -41,7 +45,7 @@ def dynamics_source(parts: tuple[str, ...] = DYNAMICS_PARTS) -> str:
     unknown = set(parts) - set(DYNAMICS_PARTS)
     if unknown:
         raise ValueError(f"unknown dynamics part(s) {sorted(unknown)}: the parts are {DYNAMICS_PARTS}")
-    text = resources.files(__package__).joinpath("dynamics.crl").read_text(encoding="utf-8")
+    text = _DYNAMICS.read_text(encoding="utf-8")
     out, keep = [], True
     for line in text.split("\n"):
         if line.startswith("% Part "):

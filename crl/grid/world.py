@@ -14,7 +14,7 @@ never name a wall, and `start` is never a wall, key or door.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Mapping
+from collections.abc import Mapping
 
 from crl.errors import Span
 

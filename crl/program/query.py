@@ -15,14 +15,13 @@ and it needs only the parser, a program's arities and ground arithmetic.
 from __future__ import annotations
 
 from collections.abc import Collection
-from typing import TYPE_CHECKING
-
 from crl.errors import EvaluationError, ParseError, ProgramError, Source, Span, UsageError
 from crl.program import arith
 from crl.program.clauses import Clause, bound_variables, lower_rule
 from crl.syntax import nodes as n
 from crl.syntax.parse import parse_text
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing
 if TYPE_CHECKING:
     from crl.program.program import Program
 

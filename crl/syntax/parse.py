@@ -18,17 +18,16 @@ import stat
 import sys
 from functools import cache
 from pathlib import Path
-from typing import TYPE_CHECKING
-
 from crl.errors import ParseError, Source, Span, span_of
 from crl.syntax import nodes as n
 from crl.syntax.plain import parse_plain
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing
 if TYPE_CHECKING:
     import lark
     from lark import Lark, Token
 
-# lark, hashlib and tempfile are imported where they are used: a text the plain reader reads (every
+# lark, hashlib, tempfile and typing are imported where they are used: a text the plain reader reads (every
 # shipped rule file, a world of rules and a map) needs none of them, and they cost ~80 ms a run.
 
 
