@@ -12,7 +12,8 @@ which lowers rules but keeps these node types.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import FrozenInstanceError, dataclass, field, fields
+from operator import attrgetter
 
 from crl.errors import Source, Span
 
@@ -70,19 +71,72 @@ def format_fact(pred: str, args: tuple) -> str:
     return f"{pred}({','.join(format_value(a) for a in args)})"
 
 
-@dataclass(frozen=True)
-class Var:
+_set = object.__setattr__
+
+
+class _Node:
+    """What `@dataclass(frozen=True)` gives a node, written once for all of them.
+
+    Why: Python 3.11's dataclasses compile six functions for each class, and the sixteen node
+    classes took ~25 ms of every run's start. Each node class still is a dataclass (`fields`,
+    `replace` and `__match_args__` work as before) with its own `__init__`; equality, hash, repr and
+    the refusal to change a field behave exactly as the frozen dataclass's (tests/test_syntax_nodes.py).
+    """
+
+    __slots__ = ()
+    _compared = _shown = ()  # set by `_node`: the tuple of a node's fields that compare; the fields repr shows
+
+    def __eq__(self, other):
+        if other.__class__ is self.__class__:
+            compared = self._compared
+            return compared(self) == compared(other)
+        return NotImplemented
+
+    def __hash__(self):
+        return hash(self._compared(self))
+
+    def __repr__(self):
+        return self.__class__.__qualname__ + f"({', '.join(f'{name}={getattr(self, name)!r}' for name in self._shown)})"
+
+    def __setattr__(self, name, value):
+        raise FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    def __delattr__(self, name):
+        raise FrozenInstanceError(f"cannot delete field {name!r}")
+
+
+def _node(cls: type) -> type:
+    """Make `cls` a dataclass whose `__init__`, equality, hash and repr are its own and `_Node`'s."""
+    cls.__init__.__annotations__["return"] = None  # as a dataclass's: its signature, and so its __doc__, match
+    cls = dataclass(init=False, repr=False, eq=False)(cls)
+    compared = [f.name for f in fields(cls) if f.compare]
+    get = attrgetter(*compared)
+    cls._compared = staticmethod((lambda node: (get(node),)) if len(compared) == 1 else get)
+    cls._shown = tuple(f.name for f in fields(cls) if f.repr)
+    return cls
+
+
+@_node
+class Var(_Node):
     name: str
     span: Span | None = field(default=None, compare=False)
+
+    def __init__(self, name: str, span: Span | None = None):
+        _set(self, "name", name)
+        _set(self, "span", span)
 
     def __str__(self) -> str:
         return self.name
 
 
-@dataclass(frozen=True)
-class Const:
+@_node
+class Const(_Node):
     value: Value
     span: Span | None = field(default=None, compare=False)
+
+    def __init__(self, value: Value, span: Span | None = None):
+        _set(self, "value", value)
+        _set(self, "span", span)
 
     def __str__(self) -> str:
         return format_value(self.value)
@@ -92,12 +146,18 @@ class Const:
 PRECEDENCE = {"bor": 1, "bxor": 2, "band": 3, "bshl": 4, "bshr": 4, "+": 5, "-": 5, "*": 6, "/": 6, "mod": 6}
 
 
-@dataclass(frozen=True)
-class Binary:
+@_node
+class Binary(_Node):
     op: str
     left: Term
     right: Term
     span: Span | None = field(default=None, compare=False)
+
+    def __init__(self, op: str, left: Term, right: Term, span: Span | None = None):
+        _set(self, "op", op)
+        _set(self, "left", left)
+        _set(self, "right", right)
+        _set(self, "span", span)
 
     def __str__(self) -> str:
         mine = PRECEDENCE[self.op]
@@ -110,10 +170,14 @@ class Binary:
         return f"{side(self.left, False)} {self.op} {side(self.right, True)}"
 
 
-@dataclass(frozen=True)
-class Negate:
+@_node
+class Negate(_Node):
     operand: Term
     span: Span | None = field(default=None, compare=False)
+
+    def __init__(self, operand: Term, span: Span | None = None):
+        _set(self, "operand", operand)
+        _set(self, "span", span)
 
     def __str__(self) -> str:
         inner = str(self.operand)
@@ -123,11 +187,16 @@ class Negate:
 Term = Var | Const | Binary | Negate
 
 
-@dataclass(frozen=True)
-class Atom:
+@_node
+class Atom(_Node):
     pred: str
     args: tuple[Term, ...]
     span: Span | None = field(default=None, compare=False)
+
+    def __init__(self, pred: str, args: tuple[Term, ...], span: Span | None = None):
+        _set(self, "pred", pred)
+        _set(self, "args", args)
+        _set(self, "span", span)
 
     @property
     def arity(self) -> int:
@@ -139,21 +208,31 @@ class Atom:
         return f"{self.pred}({', '.join(str(a) for a in self.args)})"
 
 
-@dataclass(frozen=True)
-class Negation:
+@_node
+class Negation(_Node):
     atom: Atom
     span: Span | None = field(default=None, compare=False)
+
+    def __init__(self, atom: Atom, span: Span | None = None):
+        _set(self, "atom", atom)
+        _set(self, "span", span)
 
     def __str__(self) -> str:
         return f"not {self.atom}"
 
 
-@dataclass(frozen=True)
-class Comparison:
+@_node
+class Comparison(_Node):
     op: str
     left: Term
     right: Term
     span: Span | None = field(default=None, compare=False)
+
+    def __init__(self, op: str, left: Term, right: Term, span: Span | None = None):
+        _set(self, "op", op)
+        _set(self, "left", left)
+        _set(self, "right", right)
+        _set(self, "span", span)
 
     def __str__(self) -> str:
         return f"{self.left} {self.op} {self.right}"
@@ -162,8 +241,8 @@ class Comparison:
 Literal = Atom | Negation | Comparison
 
 
-@dataclass(frozen=True)
-class Rule:
+@_node
+class Rule(_Node):
     """`head :- body.`; a fact is a rule with an empty body. `text` is the rule as written."""
 
     head: Atom
@@ -171,38 +250,58 @@ class Rule:
     span: Span | None = field(default=None, compare=False)
     text: str = field(default="", compare=False)
 
+    def __init__(self, head: Atom, body: tuple[Literal, ...], span: Span | None = None, text: str = ""):
+        _set(self, "head", head)
+        _set(self, "body", body)
+        _set(self, "span", span)
+        _set(self, "text", text)
+
     def __str__(self) -> str:
         if not self.body:
             return f"{self.head}."
         return f"{self.head} :- {', '.join(str(lit) for lit in self.body)}."
 
 
-@dataclass(frozen=True)
-class QueryItem:
+@_node
+class QueryItem(_Node):
     """A `?-` query as written; crl/program/query.py makes it a `Query`."""
 
     body: tuple[Literal, ...]
     span: Span | None = field(default=None, compare=False)
     text: str = field(default="", compare=False)
 
+    def __init__(self, body: tuple[Literal, ...], span: Span | None = None, text: str = ""):
+        _set(self, "body", body)
+        _set(self, "span", span)
+        _set(self, "text", text)
+
     def __str__(self) -> str:
         return f"?- {', '.join(str(lit) for lit in self.body)}."
 
 
-@dataclass(frozen=True)
-class Include:
+@_node
+class Include(_Node):
     path: str
     span: Span | None = field(default=None, compare=False)
 
+    def __init__(self, path: str, span: Span | None = None):
+        _set(self, "path", path)
+        _set(self, "span", span)
 
-@dataclass(frozen=True)
-class Input:
+
+@_node
+class Input(_Node):
     """`#input edge "edge.tsv"`: the facts of `pred` are the rows of a file (crl/program/inputs.py).
     `path` is as written, relative to the file holding the directive."""
 
     pred: str
     path: str
     span: Span | None = field(default=None, compare=False)
+
+    def __init__(self, pred: str, path: str, span: Span | None = None):
+        _set(self, "pred", pred)
+        _set(self, "path", path)
+        _set(self, "span", span)
 
     def __str__(self) -> str:
         quoted = format_value(self.path)
@@ -211,13 +310,18 @@ class Input:
         return f"#input {self.pred} {quoted}"
 
 
-@dataclass(frozen=True)
-class GridBlock:
+@_node
+class GridBlock(_Node):
     """A map between `grid {` and `}`; `origin` is the span of the map's first character."""
 
     text: str
     origin: Span
     span: Span | None = field(default=None, compare=False)
+
+    def __init__(self, text: str, origin: Span, span: Span | None = None):
+        _set(self, "text", text)
+        _set(self, "origin", origin)
+        _set(self, "span", span)
 
 
 def grid_block(token: str, source: Source, line: int, col: int, span: Span | None) -> GridBlock:
@@ -237,17 +341,22 @@ def grid_block(token: str, source: Source, line: int, col: int, span: Span | Non
     return GridBlock(map_text, Span(source, line, col, line, col + 1), span)
 
 
-@dataclass(frozen=True)
-class Legend:
+@_node
+class Legend(_Node):
     """`legend "~" lava.`: map character `char` marks floor cells that also yield `pred(X, Y)`."""
 
     char: str
     pred: str
     span: Span | None = field(default=None, compare=False)
 
+    def __init__(self, char: str, pred: str, span: Span | None = None):
+        _set(self, "char", char)
+        _set(self, "pred", pred)
+        _set(self, "span", span)
 
-@dataclass(frozen=True)
-class LegendChoice:
+
+@_node
+class LegendChoice(_Node):
     """`legend "?" one_of("#", ".").`: each `char` cell of the map is, in a possible world, one of `options`.
     `legend "s" one_cell("S", ".").` (`one_cell`): exactly one `char` cell is the first option, the others the second."""
 
@@ -256,16 +365,26 @@ class LegendChoice:
     span: Span | None = field(default=None, compare=False)
     one_cell: bool = False
 
+    def __init__(self, char: str, options: tuple[str, ...], span: Span | None = None, one_cell: bool = False):
+        _set(self, "char", char)
+        _set(self, "options", options)
+        _set(self, "span", span)
+        _set(self, "one_cell", one_cell)
+
     def __str__(self) -> str:
         return f"legend {_quoted(self.char)} {'one_cell' if self.one_cell else 'one_of'}({', '.join(map(_quoted, self.options))})."
 
 
-@dataclass(frozen=True)
-class OneOf:
+@_node
+class OneOf(_Node):
     """`one_of { p(1); q(2), r(3) }`: in each possible world exactly one alternative's facts hold."""
 
     alternatives: tuple[tuple[Rule, ...], ...]
     span: Span | None = field(default=None, compare=False)
+
+    def __init__(self, alternatives: tuple[tuple[Rule, ...], ...], span: Span | None = None):
+        _set(self, "alternatives", alternatives)
+        _set(self, "span", span)
 
     def __str__(self) -> str:
         return "one_of { " + "; ".join(", ".join(str(fact.head) for fact in alt) for alt in self.alternatives) + " }"
@@ -278,12 +397,16 @@ def _quoted(char: str) -> str:
 Item = Rule | QueryItem | Include | Input | GridBlock | Legend | LegendChoice | OneOf
 
 
-@dataclass(frozen=True)
-class Module:
+@_node
+class Module(_Node):
     """One parsed source: its items in order."""
 
     source_name: str
     items: tuple[Item, ...]
+
+    def __init__(self, source_name: str, items: tuple[Item, ...]):
+        _set(self, "source_name", source_name)
+        _set(self, "items", items)
 
 
 def variables(term_or_literal) -> list[str]:

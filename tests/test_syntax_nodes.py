@@ -1,0 +1,77 @@
+"""The syntax nodes behave as the frozen dataclasses they were, without compiling code at import.
+
+crl/syntax/nodes.py writes the methods `@dataclass(frozen=True)` would compile (six a class, ~25 ms
+of every run's start on Python 3.11) once, in `_Node`. Each class is compared here with a reference
+`dataclasses.make_dataclass(..., frozen=True)` of the same fields: equality, hash, repr, signature,
+docstring, match arguments, `replace`, copying and the refusal to assign or delete a field.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import inspect
+import itertools
+import pickle
+
+import pytest
+
+from crl.errors import Source, Span
+from crl.syntax import nodes as n
+
+CLASSES = [value for value in vars(n).values()
+           if isinstance(value, type) and dataclasses.is_dataclass(value) and value.__module__ == n.__name__]
+SPAN = Span(Source("t.crl", "p."), 1, 1, 1, 3)
+
+
+def reference(cls: type) -> type:
+    specs = [(f.name, f.type, dataclasses.field(default=f.default, compare=f.compare, repr=f.repr))
+             if f.default is not dataclasses.MISSING else (f.name, f.type, dataclasses.field(compare=f.compare))
+             for f in dataclasses.fields(cls)]
+    return dataclasses.make_dataclass(cls.__name__, specs, frozen=True)
+
+
+def samples(cls: type) -> list[tuple]:
+    """Argument tuples for `cls`: two values for each field, so that some instances are equal and some not."""
+    choices = [(None, SPAN) if f.name in ("span", "origin") else ("a", (1, n.Var("X"))) for f in dataclasses.fields(cls)]
+    return list(itertools.product(*choices))
+
+
+def test_every_node_class_is_checked():
+    assert {c.__name__ for c in CLASSES} >= {"Var", "Const", "Binary", "Atom", "Rule", "GridBlock", "Module"}
+
+
+@pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)
+def test_a_node_class_behaves_as_its_frozen_dataclass(cls):
+    ref = reference(cls)
+    assert str(inspect.signature(cls)) == str(inspect.signature(ref))
+    assert cls.__match_args__ == ref.__match_args__
+    if "__doc__" not in vars(cls) or not cls.__doc__ or cls.__doc__.startswith(cls.__name__ + "("):
+        assert cls.__doc__ == ref.__doc__
+    nodes = [(cls(*args), ref(*args)) for args in samples(cls)]
+    for (a, ra), (b, rb) in itertools.product(nodes, repeat=2):
+        assert (a == b) == (ra == rb) and (a != b) == (ra != rb)
+    for node, ref_node in nodes:
+        assert hash(node) == hash(ref_node)
+        assert repr(node) == repr(ref_node)
+        assert node.__eq__(object()) is NotImplemented and ref_node.__eq__(object()) is NotImplemented
+        for name in [f.name for f in dataclasses.fields(cls)] + ["other"]:
+            for change in (lambda obj: setattr(obj, name, 1), lambda obj: delattr(obj, name)):
+                with pytest.raises(dataclasses.FrozenInstanceError) as mine:
+                    change(node)
+                with pytest.raises(dataclasses.FrozenInstanceError) as theirs:
+                    change(ref_node)
+                assert str(mine.value) == str(theirs.value)
+        first = dataclasses.fields(cls)[0].name
+        changed = dataclasses.replace(node, **{first: "b"})
+        assert getattr(changed, first) == "b" and changed != node
+        for clone in (copy.copy, copy.deepcopy):  # (a copied Source is not equal to its original: sources are equal
+            assert (clone(node) == node) == (clone(ref_node) == ref_node)  # only to themselves)
+        assert repr(pickle.loads(pickle.dumps(node))) == repr(node)
+        assert dataclasses.astuple(node) == dataclasses.astuple(ref_node)
+
+
+@pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)
+def test_a_node_class_s_methods_are_written_not_compiled_at_import(cls):
+    for method in ("__init__", "__eq__", "__hash__", "__repr__", "__setattr__"):
+        assert getattr(cls, method).__code__.co_filename == n.__file__, method
