@@ -10,7 +10,10 @@ from __future__ import annotations
 import sys
 import threading
 import time
-from typing import TextIO
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing (~5 ms a run)
+if TYPE_CHECKING:
+    from typing import TextIO
 
 
 class ProgressBar:
