@@ -141,6 +141,12 @@ def plain_rules(draw) -> str:
     return draw(GAPS).join(rules) + draw(GAPS)
 
 
+@pytest.mark.parametrize("operators", [1, 100, 101, 1000, 20000])
+def test_a_long_expression_is_read_the_same_or_left_to_lark_which_may_refuse_it(operators):
+    text = "p(Y) :- q(X), Y = X" + " + X" * operators + ".\n"
+    assert agrees(text) == (operators <= 100)
+
+
 @given(plain_rules())
 def test_generated_plain_rules_are_read_the_same(text):
     assert agrees(text)

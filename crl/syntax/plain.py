@@ -29,6 +29,9 @@ _CMP = frozenset({"=", "!=", "<", "<=", ">", ">="})
 # Binary operators and how tight each binds, as in the grammar; all associate to the left.
 _BINARY = {"bor": 1, "bxor": 2, "band": 3, "bshl": 4, "bshr": 4, "+": 5, "-": 5, "*": 6, "mod": 6}
 _MAX_DIGITS = 4000  # crl/syntax/parse.py's MAX_DIGITS: a longer literal is lark's to report
+# Lark's tree of a long expression is as deep as its operators are many, and transforming a deep
+# tree runs out of stack (a parse_error, "nested too deeply"; ~500 operators): longer ones are lark's.
+_MAX_OPERATORS = 100
 
 
 class _GiveUp(Exception):
@@ -133,10 +136,10 @@ class _Reader:
         if self.peek() != "(":
             return n.Atom(name, (), self.span(first, first)), first, first
         self.take()
-        args = [self.term()[0]]
+        args = [self.expression()[0]]
         while self.peek() == ",":
             self.take()
-            args.append(self.term()[0])
+            args.append(self.expression()[0])
         last = self.take(")")
         return n.Atom(name, tuple(args), self.span(first, last)), first, last
 
@@ -148,12 +151,16 @@ class _Reader:
             return n.Negation(atom, self.span(first, last)), first, last
         if kind == "name" and self.peek(1) in ("(", ",", "."):
             return self.atom()
-        left, first, _ = self.term()
+        left, first, _ = self.expression()
         op = self.take()
         if op[0] not in _CMP:
             raise _GiveUp
-        right, _, last = self.term()
+        right, _, last = self.expression()
         return n.Comparison(op[1], left, right, self.span(first, last)), first, last
+
+    def expression(self):
+        self.operators = 0
+        return self.term()
 
     def term(self, loosest: int = 1):
         left, first, last = self.primary()
@@ -164,6 +171,9 @@ class _Reader:
             if tightness < loosest:
                 return left, first, last
             self.take()
+            self.operators += 1
+            if self.operators > _MAX_OPERATORS:
+                raise _GiveUp
             right, _, last = self.term(tightness + 1)
             left = n.Binary(op, left, right, self.span(first, last))
 
