@@ -28,7 +28,7 @@ from crl.syntax.nodes import format_fact
 Cell = tuple[int, int]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Step:
     """One move of a plan: where it goes, and why it is allowed (read off the proof)."""
 
@@ -39,6 +39,11 @@ class Step:
     node: int          # the proof node that derives the state after this move
     rule: str          # the rule of that node, as written, with its location
     picked: tuple[str, ...] = ()  # the keys this move picks up
+
+    def __init__(self, number: int, move: str, to: Cell, reason: str, node: int, rule: str,
+                 picked: tuple[str, ...] = ()):
+        # A plan has a step per move, thousands of them: one update, not a frozen field's setattr each.
+        self.__dict__.update(number=number, move=move, to=to, reason=reason, node=node, rule=rule, picked=picked)
 
     def __str__(self) -> str:
         return f"{self.number}. {self.move} to ({self.to[0]},{self.to[1]}): {self.reason}"
@@ -139,7 +144,8 @@ def check_replay(result: Plan) -> None:
 
 def read_model_plan(world: World, model, goals, lemmas: Lemmas | None = None) -> Plan:
     """The plan of the `plan_goal` fact with the lowest proof (several may be derived together)."""
-    lemmas = {} if lemmas is None else lemmas
+    if lemmas is None and len(goals) > 1:
+        lemmas = {}  # the proofs of goals derived together share most steps
     proofs = [extract(model, "plan_goal", goal, lemmas) for goal in goals]
     best = proofs[0] if len(proofs) == 1 else min(proofs, key=lambda proof: (proof.height, proof.goal.args))
     return read_plan(world, best)
@@ -163,21 +169,21 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), throu
     """
     nodes = proof.nodes
     links = through | {"at"}
-
-    def follow(i: int) -> int | None:
-        return next((p for p in nodes[i].premises if nodes[p].pred in links), None)
-
     chain: list[int] = []
-    i = follow(len(nodes) - 1)
+    states: list[tuple] = []  # the (X, Y, M) of each node in `chain`
+    i: int | None = len(nodes) - 1
     while i is not None:
-        if nodes[i].pred == "at":
+        # The first premise on a link is the state (or lemma) before; none: the start.
+        i = next((p for p in nodes[i].premises if nodes[p].pred in links), None)
+        if i is not None and nodes[i].pred == "at":
             state = nodes[i].args[state_args]
-            if not chain or nodes[chain[-1]].args[state_args] != state:
+            if not states or states[-1] != state:
                 chain.append(i)
-        i = follow(i)
+                states.append(state)
     chain.reverse()
-    path = [tuple(nodes[i].args[state_args][:2]) for i in chain]
-    masks = [nodes[i].args[state_args][2] for i in chain]
+    states.reverse()
+    path = [(state[0], state[1]) for state in states]
+    masks = [state[2] for state in states]
     bits = world.key_bits()
     letters = {bit: letter for letter, bit in bits.items()}
     picked_at: dict[str, int] = {}
@@ -187,33 +193,33 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), throu
         keys.append(letter)
     steps: list[Step] = []
     rules: dict[int, str] = {}  # id(clause) -> how a step names it: a few rules serve thousands of steps
-    for number, (i, prev, here) in enumerate(zip(chain[1:], path, path[1:]), start=1):
-        delta = (here[0] - prev[0], here[1] - prev[1])
-        move = DIRECTIONS.get(delta)
+    doors, goals, last = world.doors, world.goals, len(chain) - 1
+    for number, (i, prev, here, mask) in enumerate(zip(chain[1:], path, path[1:], masks[1:]), start=1):
+        move = DIRECTIONS.get((here[0] - prev[0], here[1] - prev[1]))
         if move is None:
             raise WorldError(f"the dynamics derived a jump from {prev} to {here}; plans move one cell at a time")
-        node = nodes[i]
-        gained = masks[number] & ~masks[number - 1]
-        new: list[str] = []
+        clause = nodes[i].clause
+        gained = mask & ~masks[number - 1]
+        new: tuple[str, ...] = ()
         if gained:
-            new = sorted(letters[b] for b in letters if gained & b)
+            new = tuple(sorted(letters[b] for b in letters if gained & b))
             for letter in new:
                 picked_at[letter] = number
                 keys.append(letter)
             reason = "picks up key " + ", ".join(new)
-        elif here in world.doors:
-            letter = world.doors[here]
+        elif here in doors:
+            letter = doors[here]
             since = picked_at.get(letter)
             held = "since the start" if since == 0 else f"since step {since}" if since else "held"
             reason = f"door {letter.upper()} is open, key {letter} held {held}"
-        elif here in world.goals and number == len(chain) - 1:
+        elif number == last and here in goals:
             reason = "reaches the goal"
         else:
             reason = "floor"
-        rule = rules.get(id(node.clause))
+        rule = rules.get(id(clause))
         if rule is None:
-            rule = rules[id(node.clause)] = f"{node.clause.text.strip()} ({node.clause.where})" if node.clause else "axiom"
-        steps.append(Step(number, move, here, reason, i, rule, tuple(new)))
+            rule = rules[id(clause)] = f"{clause.text.strip()} ({clause.where})" if clause else "axiom"
+        steps.append(Step(number, move, here, reason, i, rule, new))
     moves = [s.move for s in steps]
     return Plan(world, True, moves=moves, path=path, keys=keys, steps=steps, proof=proof)
 

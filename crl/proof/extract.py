@@ -20,6 +20,7 @@ from __future__ import annotations
 import weakref
 
 from crl import collector
+from crl.engine.relation import Derived
 from crl.errors import UsageError
 from crl.program import arith
 from crl.program.clauses import Clause
@@ -116,66 +117,77 @@ def extract_into(model, pred: str, args: tuple, index: dict[tuple, int], nodes: 
                  lemmas: Lemmas | None = None) -> int:
     """Append the derivation of `pred(args)` to `nodes`, reusing every fact already in `index`.
 
-    Returns the node id of the fact. Each step built is kept in `lemmas` (the caller's, or
-    one for this call), so a later extraction given the same `lemmas` builds no step twice.
-    Runs with the cyclic collector paused (crl/collector.py): steps and nodes form no cycle,
-    and a collection would walk the whole model again for every few hundred nodes built.
+    Returns the node id of the fact. Given `lemmas`, each step built is kept there, so a later
+    extraction given the same `lemmas` builds no step twice; without, nothing is kept beyond
+    `index` and `nodes`. Runs with the cyclic collector paused (crl/collector.py): steps and
+    nodes form no cycle, and a collection would walk the whole model again for every few
+    hundred nodes built.
     """
     if not model.proofs:
         raise UsageError("this model was evaluated without proofs", hint="evaluate with proofs=True (the default)")
+    args = tuple(args)
     if not model.contains(pred, args):
         raise UsageError(f"{n.format_fact(pred, args)} is not in the model")
-    rules = {clause.id: clause for clause in model.program.rules}
-    if lemmas is None:
-        lemmas = {}
+    goal = (pred, args)
+    if goal in index:
+        return index[goal]
     provenance = model.provenance
-    shapes: dict[int, tuple[Clause, _Shape]] = {}  # rule id -> its clause and shape, for this call
+    facts_of: dict[str, object] = {}   # predicate -> its tuples and their provenance, for this call
+    rules: dict[int, tuple] = {}       # rule id -> (clause, body predicates, instantiate), for this call
     # Each entry is a fact and its step once built: a fact is visited once to build its step
-    # and push its missing premises, and once more, after them, to become a node.
-    stack: list[tuple[tuple, tuple | None]] = [((pred, tuple(args)), None)]
-    push, pop, position = stack.append, stack.pop, index.__getitem__
+    # and push its missing premises, and once more, after them, to become a node. Facts are
+    # (pred, args) keys; an axiom becomes a node at its first visit.
+    stack: list[tuple[tuple, tuple | None]] = [(goal, None)]
+    push, pop, append = stack.append, stack.pop, nodes.append
     with collector.paused():
         while stack:
             key, step = pop()
-            if key in index:
-                continue
             if step is None:
-                prov = provenance(*key)
-                step = lemmas.get(key)
-                # A lemma is keyed by its fact and valid while the fact has the same derivation: the
-                # same rule and the same premises (which are checked in turn when visited).
-                if step is None or step[0] != prov:
-                    if prov is None:
-                        step = _AXIOM
-                    else:
-                        shaped = shapes.get(prov[0])
-                        if shaped is None:
-                            shaped = shapes[prov[0]] = (rules[prov[0]], _shape(rules[prov[0]]))
-                        step = _step_of(*shaped, prov)
-                    lemmas[key] = step
-                waiting = False
-                for premise in reversed(step[2]):
-                    if premise not in index:
-                        if not waiting:
-                            push((key, step))
-                            waiting = True
-                        push((premise, None))
-                if waiting:
+                if key in index:
+                    continue
+                facts = facts_of.get(key[0])
+                if facts is None:
+                    facts = facts_of[key[0]] = model.relation(key[0]).facts
+                prov = facts[key[1]]
+                if type(prov) is Derived:
+                    prov = provenance(*key)
+                if lemmas is not None:
+                    step = lemmas.get(key)
+                    # A lemma is keyed by its fact and valid while the fact has the same derivation: the
+                    # same rule and the same premises (which are checked in turn when visited).
+                    if step is None or step[0] != prov:
+                        step = lemmas[key] = _AXIOM if prov is None else _step_of(rules, model, prov)
+                elif prov is not None:
+                    step = _step_of(rules, model, prov)
+                if prov is None:
+                    index[key] = len(nodes)
+                    append(Node(key[0], key[1], None))
+                    continue
+                missing = [premise for premise in step[2] if premise not in index]
+                if missing:
+                    push((key, step))
+                    stack += [(premise, None) for premise in reversed(missing)]
                     continue
             _, clause, premise_keys, subst, checks = step
             index[key] = len(nodes)
-            nodes.append(Node(key[0], key[1], clause, tuple(map(position, premise_keys)), subst, checks))
-    return index[(pred, tuple(args))]
+            append(Node(key[0], key[1], clause, tuple([index[premise] for premise in premise_keys]), subst, checks))
+    return index[goal]
 
 
 _AXIOM = (None, None, (), (), ())
 
 
-def _step_of(clause: Clause, shape: _Shape, prov: tuple) -> tuple:
-    """A lemma: `(provenance, clause, premise keys, subst, checks)` of a fact derived by `clause`."""
+def _step_of(rules: dict[int, tuple], model, prov: tuple) -> tuple:
+    """A lemma: `(provenance, clause, premise keys, subst, checks)` of a fact derived as `prov` records."""
+    rule = rules.get(prov[0])
+    if rule is None:
+        clause = next(clause for clause in model.program.rules if clause.id == prov[0])
+        shape = _shape(clause)
+        rule = rules[prov[0]] = (clause, shape.preds, shape.instantiate)
+    clause, preds, instantiate = rule
     premises = prov[1:]
-    subst, checks = shape.instantiate(premises)
-    return prov, clause, tuple(zip(shape.preds, premises)), subst, checks
+    subst, checks = instantiate(premises)
+    return prov, clause, tuple(zip(preds, premises)), subst, checks
 
 
 def instantiate(clause: Clause, premises: list[tuple]) -> tuple[dict, tuple]:
