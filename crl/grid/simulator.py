@@ -70,42 +70,50 @@ class Simulator:
 
     def step(self, state: State, move: str) -> tuple[State, bool, str | None]:
         """The state after trying `move`, whether it was valid, and if not why (see REASONS)."""
+        pos, keys, reason = self._try(state.pos, state.keys, move)
+        if reason is not None:
+            return state, False, reason
+        return State(pos, keys), True, None
+
+    def _try(self, pos: Cell, keys: frozenset[str], move: str) -> tuple[Cell, frozenset[str], str | None]:
+        """`step` on a bare position and keys: what a replay of thousands of moves runs, with no State each."""
         if move not in MOVES:
             raise ValueError(f"unknown move {move!r}: the moves are {', '.join(MOVES)}")
         world = self.world
-        x, y = state.pos
+        x, y = pos
         if (x, y, move) in world.forbidden:
-            return state, False, "no_move"
+            return pos, keys, "no_move"
         dx, dy = MOVES[move]
         target = (x + dx, y + dy)
         if not (0 <= target[0] < world.width and 0 <= target[1] < world.height):
-            return state, False, "edge"
+            return pos, keys, "edge"
         if target in world.walls:
-            return state, False, "wall"
+            return pos, keys, "wall"
         if target in world.blocked:
-            return state, False, "blocked"
+            return pos, keys, "blocked"
         door = world.doors.get(target)
-        if door is not None and door not in state.keys:
-            return state, False, "locked"
+        if door is not None and door not in keys:
+            return pos, keys, "locked"
         key = world.keys.get(target)
-        keys = state.keys | {key} if key is not None and key not in state.keys else state.keys
-        return State(target, keys), True, None
+        if key is not None and key not in keys:
+            keys = keys | {key}
+        return target, keys, None
 
     def replay(self, moves) -> Replay:
         """Replay `moves` from the start, stopping at the first goal cell reached."""
-        state = self.reset()
-        goals = self.world.goals
-        path = [state.pos]
+        pos, keys = self.world.start, frozenset()
+        goals, attempt = self.world.goals, self._try
+        path = [pos]
         invalid: list[tuple[int, str, str]] = []
         used = 0
-        reached = state.pos in goals
+        reached = pos in goals
         for index, move in enumerate(moves):
             if reached:
                 break
-            state, valid, reason = self.step(state, move)
+            pos, keys, reason = attempt(pos, keys, move)
             used += 1
-            path.append(state.pos)
-            if not valid:
+            path.append(pos)
+            if reason is not None:
                 invalid.append((index, move, reason))
-            reached = state.pos in goals
-        return Replay(state.pos, state.keys, reached, invalid, path, used)
+            reached = pos in goals
+        return Replay(pos, keys, reached, invalid, path, used)

@@ -191,13 +191,21 @@ def _copied(data):
     return data
 
 
+_BELOW_LIMIT = -INT_LIMIT  # negated once: it has thousands of digits, and every value of every step is compared
+
+
 def _carried(node) -> None:
     """Refuse a step whose values a proof cannot carry: evaluation stops integers that outgrow the
     format as they are derived (crl/engine/evaluate.py), but a rule's intermediate values, such as Y in
     `m(Z) :- n(X), Y = X * X, Z = Y mod 7.`, are only met here."""
     values = [*node.args, *dict(node.subst).values(), *(v for _, left, right in node.checks for v in (left, right))]
+    try:
+        if not values or _BELOW_LIMIT < min(values) and max(values) < INT_LIMIT:
+            return  # the common case, all integers in range, compared in C
+    except TypeError:  # symbols among them: each integer on its own
+        pass
     for value in values:
-        if type(value) is int and not -INT_LIMIT < value < INT_LIMIT:
+        if type(value) is int and not _BELOW_LIMIT < value < INT_LIMIT:
             clause = node.clause
             raise EvaluationError(f"a step of the proof by the rule {clause.text or clause} holds an integer of more "
                                   f"than {MAX_DIGITS} digits, more than a proof can carry", clause.span,

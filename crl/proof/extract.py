@@ -31,19 +31,41 @@ class Node:
     """One node of a proof: a fact and, unless it is an axiom, the rule instance that derives it.
 
     A plain class with slots rather than a dataclass: proofs have hundreds of thousands of
-    nodes, and this is built once per node. Treat it as immutable.
+    nodes, and this is built once per node. Treat it as immutable. `subst` and `checks` are
+    given, or rebuilt when first read (`rebuild`: the rule's compiled `instantiate` and the
+    premises' arguments): a plan's proof is counted and followed, and its substitutions are
+    only read when it is written out.
     """
 
-    __slots__ = ("pred", "args", "clause", "premises", "subst", "checks")
+    __slots__ = ("pred", "args", "clause", "premises", "_subst", "_checks", "_rebuild")
 
     def __init__(self, pred: str, args: tuple, clause: Clause | None, premises: tuple[int, ...] = (),
-                 subst: tuple[tuple[str, object], ...] = (), checks: tuple[tuple[str, object, object], ...] = ()):
+                 subst: tuple[tuple[str, object], ...] = (), checks: tuple[tuple[str, object, object], ...] = (),
+                 rebuild: tuple | None = None):
         self.pred = pred
         self.args = args
         self.clause = clause          # None: an axiom (input fact)
         self.premises = premises      # node ids, one per positive body atom, in body order
-        self.subst = subst
-        self.checks = checks          # (op, left value, right value) per comparison, in body order
+        self._subst = subst
+        self._checks = checks         # (op, left value, right value) per comparison, in body order
+        self._rebuild = rebuild
+
+    @property
+    def subst(self) -> tuple[tuple[str, object], ...]:
+        if self._rebuild is not None:
+            self._rebuilt()
+        return self._subst
+
+    @property
+    def checks(self) -> tuple[tuple[str, object, object], ...]:
+        if self._rebuild is not None:
+            self._rebuilt()
+        return self._checks
+
+    def _rebuilt(self) -> None:
+        instantiate, premises = self._rebuild
+        self._subst, self._checks = instantiate(premises)
+        self._rebuild = None
 
     @property
     def fact(self) -> str:
@@ -158,7 +180,11 @@ def extract_into(model, pred: str, args: tuple, index: dict[tuple, int], nodes: 
                     if step is None or step[0] != prov:
                         step = lemmas[key] = _AXIOM if prov is None else _step_of(rules, model, prov)
                 elif prov is not None:
-                    step = _step_of(rules, model, prov)
+                    # No lemma to keep: a step with no subst yet, and in place of its checks what
+                    # rebuilds both, should the node's be read (`Node`).
+                    clause, preds, instantiate = rules.get(prov[0]) or _rule(rules, model, prov[0])
+                    premises = prov[1:]
+                    step = prov, clause, tuple(zip(preds, premises)), None, (instantiate, premises)
                 if prov is None:
                     index[key] = len(nodes)
                     append(Node(key[0], key[1], None))
@@ -170,7 +196,11 @@ def extract_into(model, pred: str, args: tuple, index: dict[tuple, int], nodes: 
                     continue
             _, clause, premise_keys, subst, checks = step
             index[key] = len(nodes)
-            append(Node(key[0], key[1], clause, tuple([index[premise] for premise in premise_keys]), subst, checks))
+            premise_ids = tuple([index[premise] for premise in premise_keys])
+            if subst is None:
+                append(Node(key[0], key[1], clause, premise_ids, rebuild=checks))
+            else:
+                append(Node(key[0], key[1], clause, premise_ids, subst, checks))
     return index[goal]
 
 
@@ -179,15 +209,18 @@ _AXIOM = (None, None, (), (), ())
 
 def _step_of(rules: dict[int, tuple], model, prov: tuple) -> tuple:
     """A lemma: `(provenance, clause, premise keys, subst, checks)` of a fact derived as `prov` records."""
-    rule = rules.get(prov[0])
-    if rule is None:
-        clause = next(clause for clause in model.program.rules if clause.id == prov[0])
-        shape = _shape(clause)
-        rule = rules[prov[0]] = (clause, shape.preds, shape.instantiate)
-    clause, preds, instantiate = rule
+    clause, preds, instantiate = rules.get(prov[0]) or _rule(rules, model, prov[0])
     premises = prov[1:]
     subst, checks = instantiate(premises)
     return prov, clause, tuple(zip(preds, premises)), subst, checks
+
+
+def _rule(rules: dict[int, tuple], model, rule: int) -> tuple:
+    """`rules[rule]`: the clause with that id, its body's predicates and its `instantiate`."""
+    clause = next(clause for clause in model.program.rules if clause.id == rule)
+    shape = _shape(clause)
+    rules[rule] = clause, shape.preds, shape.instantiate
+    return rules[rule]
 
 
 def instantiate(clause: Clause, premises: list[tuple]) -> tuple[dict, tuple]:
