@@ -256,13 +256,15 @@ def describe(result: Plan, *, show_map: bool = True) -> str:
     if not result.solvable:
         return drawn + "\n" + result.explanation + "\n"
     lines = [drawn, ""]
-    lines += [str(step) for step in result.steps]
+    lines += map(str, result.steps)
     invalid = result.invalid_actions
     keys = ", ".join(result.keys) if result.keys else "none"
+    proof = result.proof
+    steps = proof.steps
     lines += ["", f"total: {result.length} move{'s' * (result.length != 1)}, keys picked up: {keys}; replayed in the simulator: "
               f"{invalid} invalid action{'s' * (invalid != 1)}, "
               f"{'ends on a goal' if result.replay and result.replay.reached_goal else 'DOES NOT reach a goal'}; "
-              f"proof: {result.proof.steps} step{'s' * (result.proof.steps != 1)} ({format_fact(result.proof.goal.pred, result.proof.goal.args)})"]
+              f"proof: {steps} step{'s' * (steps != 1)} ({format_fact(proof.goal.pred, proof.goal.args)})"]
     return "\n".join(lines) + "\n"
 
 

@@ -127,11 +127,12 @@ def _proof_json(proof, with_program: bool = True) -> dict:
             nodes.append({"id": i, "fact": fact, "axiom": True})
             axioms[(node.pred, node.args)] = fact
         else:
-            _carried(node)
+            subst, checks = node.subst, node.checks
+            _carried(node, subst, checks)
             nodes.append({
-                "id": i, "fact": fact, "rule": node.clause.id, "subst": dict(node.subst),
+                "id": i, "fact": fact, "rule": node.clause.id, "subst": dict(subst),
                 "premises": list(node.premises),
-                "checks": [{"op": op, "left": left, "right": right} for op, left, right in node.checks],
+                "checks": [{"op": op, "left": left, "right": right} for op, left, right in checks],
             })
     head = {"format": FORMAT, "version": VERSION, "goal": fact_json(proof.goal.pred, proof.goal.args)}
     if with_program:  # the cache is the program's; a caller may edit its copy
@@ -167,7 +168,7 @@ def proof_file_text(data: dict) -> str:
      ]
     }
     """
-    encode = json.JSONEncoder(ensure_ascii=False, check_circular=False).encode
+    encode = _compact_encoder()
 
     def lines(items, pad: str) -> str:
         return "\n" + ",\n".join(pad + item for item in items) + "\n" + pad[:-1]
@@ -182,6 +183,18 @@ def proof_file_text(data: dict) -> str:
     return "{" + lines((f"{encode(key)}: {entry(value, ' ')}" for key, value in data.items()), " ") + "}\n"
 
 
+def _compact_encoder():
+    """`json.JSONEncoder(ensure_ascii=False, check_circular=False).encode`, with json's C encoder made
+    once rather than once per value, as `encode` makes it: a proof file encodes a value per node."""
+    plain = json.JSONEncoder(ensure_ascii=False, check_circular=False)
+    make = getattr(json.encoder, "c_make_encoder", None)
+    if make is None:  # a Python without json's C accelerator
+        return plain.encode
+    run = make(None, plain.default, json.encoder.encode_basestring, None, plain.key_separator,
+               plain.item_separator, False, False, True)
+    return lambda value: "".join(run(value, 0))
+
+
 def _copied(data):
     """A copy of JSON data (dicts, lists, and immutable scalars), several times faster than a deep copy."""
     if type(data) is dict:
@@ -194,11 +207,11 @@ def _copied(data):
 _BELOW_LIMIT = -INT_LIMIT  # negated once: it has thousands of digits, and every value of every step is compared
 
 
-def _carried(node) -> None:
+def _carried(node, subst: tuple, checks: tuple) -> None:
     """Refuse a step whose values a proof cannot carry: evaluation stops integers that outgrow the
     format as they are derived (crl/engine/evaluate.py), but a rule's intermediate values, such as Y in
     `m(Z) :- n(X), Y = X * X, Z = Y mod 7.`, are only met here."""
-    values = [*node.args, *dict(node.subst).values(), *(v for _, left, right in node.checks for v in (left, right))]
+    values = [*node.args, *[value for _, value in subst], *[value for _, left, right in checks for value in (left, right)]]
     try:
         if not values or _BELOW_LIMIT < min(values) and max(values) < INT_LIMIT:
             return  # the common case, all integers in range, compared in C
