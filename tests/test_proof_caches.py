@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import gc
 import importlib
+import json
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import crl
+import strategies
 from crl.engine import evaluate
 from crl.proof import encode
 
@@ -49,3 +54,37 @@ def test_the_encoded_program_is_cached_beside_the_program_not_on_it():
     assert not [name for name in vars(program) if "program" in name]
     copied = program.with_facts({"e": ({(4, 5)}, set())})
     assert encode.program_json(copied) == data and encode.program_digest(copied) == encode.program_digest(program)
+
+
+def _node_values(proof) -> list[tuple]:
+    return [(node.pred, node.args, node.clause, node.premises, node.subst, node.checks) for node in proof.nodes]
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(strategies.programs())
+def test_a_proof_without_lemmas_rebuilds_the_same_steps_when_read(pair):
+    """Without lemmas a node's substitution and checks are rebuilt when first read; with them they are
+    built as the step is. Both must be the same steps, and the first read must be the one kept."""
+    _data, text = pair
+    model = evaluate(crl.parse(text, "generated.crl"))
+    lemmas: dict = {}
+    for pred in sorted(model.program.derived()):
+        for args in sorted(model.facts(pred), key=str)[:4]:
+            lazy = extract_module.extract(model, pred, args)
+            eager = extract_module.extract(model, pred, args, lemmas)
+            first = [(node.subst, node.checks) for node in lazy.nodes]
+            assert _node_values(lazy) == _node_values(eager), text
+            assert all(node.subst is s and node.checks is c for node, (s, c) in zip(lazy.nodes, first))
+            assert encode.proof_json(lazy) == encode.proof_json(eager)
+
+
+_JSON = st.recursive(st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False) | st.text(),
+                     lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=4), inner, max_size=4),
+                     max_leaves=20)
+
+
+@settings(max_examples=60, deadline=None)
+@given(_JSON)
+def test_the_proof_file_encoder_writes_what_json_writes(value):
+    plain = json.JSONEncoder(ensure_ascii=False, check_circular=False).encode
+    assert encode._compact_encoder()(value) == plain(value)

@@ -188,3 +188,29 @@ def test_the_generator_command_line_writes_a_world_the_decoder_reads():
     bad = subprocess.run([sys.executable, str(TESTS / "gridgen.py"), "--kind", "open", "--size", "9", "--keys", "4"],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "size of at least" in bad.stderr
+
+
+@settings(max_examples=60, deadline=None)
+@given(gridgen.maps(lava=True), st.lists(st.sampled_from(sorted(MOVES)), max_size=40), st.integers(0, 2**16))
+def test_a_replay_is_the_reference_stepped_move_by_move(text, moves, seed):
+    rng = random.Random(seed)
+    lava = {(x, y) for y, row in enumerate(bfs.read_map(text).rows) for x, c in enumerate(row) if c == "~"}
+    blocked = frozenset(c for c in lava if rng.random() < 0.5)
+    forbidden = frozenset((x, y, m) for x, y in lava - blocked for m in MOVES if rng.random() < 0.5)
+    replay = Simulator(dataclasses.replace(world_of(text, {"~": "lava"}), blocked=blocked, forbidden=forbidden)).replay(moves)
+    grid = bfs.read_map(text)
+    start, goals, keys, doors = bfs.read_cells(grid, {"~"})
+    pos, held, path, invalid = start, frozenset(), [start], []
+    for index, move in enumerate(moves):
+        if pos in goals:
+            break
+        dx, dy = MOVES[move]
+        theirs = bfs.enter(grid, pos, held, move, dx, dy, keys, doors, blocked, forbidden)
+        if theirs is None:
+            invalid.append(index)
+        else:
+            pos, held = theirs
+        path.append(pos)
+    assert (replay.final_pos, replay.keys, replay.reached_goal) == (pos, held, pos in goals)
+    assert replay.path == path and [i for i, _move, _reason in replay.invalid] == invalid
+    assert replay.moves_used == len(path) - 1
