@@ -160,7 +160,7 @@ def extract_into(model, pred: str, args: tuple, index: dict[tuple, int], nodes: 
     # and push its missing premises, and once more, after them, to become a node. Facts are
     # (pred, args) keys; an axiom becomes a node at its first visit.
     stack: list[tuple[tuple, tuple | None]] = [(goal, None)]
-    push, pop, append = stack.append, stack.pop, nodes.append
+    push, pop, append, position = stack.append, stack.pop, nodes.append, index.__getitem__
     with collector.paused():
         while stack:
             key, step = pop()
@@ -189,16 +189,20 @@ def extract_into(model, pred: str, args: tuple, index: dict[tuple, int], nodes: 
                     index[key] = len(nodes)
                     append(Node(key[0], key[1], None))
                     continue
-                missing = [premise for premise in step[2] if premise not in index]
-                if missing:
-                    push((key, step))
-                    stack += [(premise, None) for premise in reversed(missing)]
+                waiting = False
+                for premise in reversed(step[2]):
+                    if premise not in index:
+                        if not waiting:
+                            push((key, step))
+                            waiting = True
+                        push((premise, None))
+                if waiting:
                     continue
             _, clause, premise_keys, subst, checks = step
             index[key] = len(nodes)
-            premise_ids = tuple([index[premise] for premise in premise_keys])
+            premise_ids = tuple(map(position, premise_keys))
             if subst is None:
-                append(Node(key[0], key[1], clause, premise_ids, rebuild=checks))
+                append(Node(key[0], key[1], clause, premise_ids, (), (), checks))
             else:
                 append(Node(key[0], key[1], clause, premise_ids, subst, checks))
     return index[goal]
