@@ -171,12 +171,17 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), throu
     links = through | {"at"}
     chain: list[int] = []
     states: list[tuple] = []  # the (X, Y, M) of each node in `chain`
-    i: int | None = len(nodes) - 1
-    while i is not None:
-        # The first premise on a link is the state (or lemma) before; none: the start.
-        i = next((p for p in nodes[i].premises if nodes[p].pred in links), None)
-        if i is not None and nodes[i].pred == "at":
-            state = nodes[i].args[state_args]
+    node = nodes[-1]
+    while True:
+        # The first premise on a link is the state (or lemma) before; a node with none is the start.
+        for i in node.premises:
+            if nodes[i].pred in links:
+                break
+        else:
+            break
+        node = nodes[i]
+        if node.pred == "at":
+            state = node.args[state_args]
             if not states or states[-1] != state:
                 chain.append(i)
                 states.append(state)
