@@ -147,13 +147,18 @@ class _Writer:
     def index_of(self, rel: Relation, positions: tuple[int, ...]) -> str:
         # Asked for when the function first runs, not when it is compiled: a variant that never
         # runs (its delta stays empty) builds no index, and an index is built once, then kept.
+        # The function keeps it in its globals (`_IndexSlot`): an index stays one dict for its
+        # relation's life (relation.py), so a variant run once per iteration fetches it only once.
         key = ("index", id(rel), positions)
         if key not in self.names:
             name = f"idx_{len(self.names)}"
             self.names[key] = name
-            self.env[f"_{name}"] = rel.index
-            self.recipe.append((f"_{name}", "index", rel.name))
-            self.prelude.append(f"{name} = _{name}({tuple(int(p) for p in positions)!r})")
+            positions = tuple(int(p) for p in positions)
+            self.recipe.append((f"_{name}", "index", (rel.name, positions)))
+            self.env[f"_{name}"] = None
+            self.env[f"_{name}_load"] = _IndexSlot(f"_{name}", rel, positions)
+            self.prelude.append(f"{name} = _{name}")
+            self.prelude.append(f"if {name} is None: {name} = _{name}_load(globals())")
         return self.names[key]
 
     def expr(self, term: n.Term) -> tuple[str, bool]:
@@ -337,7 +342,9 @@ def _rebind(made, relations: dict[str, Relation], clock) -> Compiled:
         elif kind == "clock":
             env[name] = clock
         else:
-            env[name] = relations[what].index
+            pred, positions = what
+            env[name] = None
+            env[f"{name}_load"] = _IndexSlot(name, relations[pred], positions)
     env["arith"] = arith
     env["_fault"] = lambda fault: _evaluation_error(clause, fault)
     exec(_code(compiled.source, f"<crl rule r{int(clause.id)}>"), env)
@@ -467,6 +474,36 @@ def _emit_steps(w: _Writer, steps: list[JoinStep], bound: set[str], fact_var: di
         w.step(step, bound, fact_var)
 
 
+def compile_step(runs: list[tuple]) -> object:
+    """One function that runs, in their order, the variants of a layer whose deltas call for it this iteration.
+
+    `runs`: (the relation whose delta the variant reads, the relations that must each hold a tuple
+    older than their delta for it to run, its function), as crl/engine/evaluate.py's `_delta_runs`
+    makes them. The tests are those evaluate.py would make before each call, written inline: a deep
+    layer with a tiny delta (the planner's search, a long chain) runs thousands of iterations whose
+    own work is a handful of tuples, so what each iteration costs besides its rules is what counts.
+    The source holds only numbers and names made here (relations and functions are passed in a table).
+    """
+    env: dict[str, object] = {}
+    names: dict[int, str] = {}
+
+    def rel_name(rel: Relation) -> str:
+        if id(rel) not in names:
+            names[id(rel)] = f"r{len(names)}"
+            env[f"_{names[id(rel)]}"] = rel
+        return names[id(rel)]
+
+    lines = []
+    for k, (rel, earlier, run) in enumerate(runs):
+        env[f"_run{k}"] = run
+        tests = [f"{rel_name(rel)}.delta"] + [f"len({rel_name(r)}.facts) != len({rel_name(r)}.delta)" for r in earlier]
+        lines.append(f"    if {' and '.join(tests)}: _run{k}()")
+    prelude = [f"    {name} = _{name}" for name in names.values()]
+    source = "\n".join(["def step():"] + prelude + (lines or ["    pass"])) + "\n"
+    exec(_code(source, "<crl layer step>"), env)
+    return env["step"]
+
+
 def _repeated_existentials(atom: n.Atom, existential: frozenset[str]) -> list[tuple[int, int]]:
     """Pairs of positions of `atom` that hold one existential variable: (first position, a later one)."""
     first: dict[str, int] = {}
@@ -562,6 +599,20 @@ _MAX_LOOPS = 12  # loops nested in one generated function before the rest moves 
 
 def _never() -> None:
     return None
+
+
+class _IndexSlot:
+    """Fetches a generated function's index the first time the function runs, and keeps it in the
+    function's globals under `name`, so later runs read it there."""
+
+    __slots__ = ("name", "relation", "positions")
+
+    def __init__(self, name: str, relation: Relation, positions: tuple[int, ...]):
+        self.name, self.relation, self.positions = name, relation, positions
+
+    def __call__(self, env: dict) -> dict:
+        index = env[self.name] = self.relation.index(self.positions)
+        return index
 
 
 @functools.lru_cache(maxsize=4096)

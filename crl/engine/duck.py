@@ -487,9 +487,7 @@ class _Store:
         rows = self.fetch(pred, f"SELECT {', '.join(self.columns(pred))} FROM {table}{derived}")
         rel = self.relations[pred]
         rel.facts.update(dict.fromkeys(rows, DEFERRED if proofs else None))
-        for positions in list(rel.indexes):  # every index holds exactly `facts`: rebuild the ones there
-            del rel.indexes[positions]
-            rel.index(positions)
+        rel.rebuild_indexes()  # every index holds exactly `facts`
 
     def count(self, pred: str) -> int:
         """How many facts the table of `pred` holds (a kept table never changes, so this is asked once)."""

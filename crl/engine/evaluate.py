@@ -22,7 +22,7 @@ import time
 from dataclasses import dataclass, field
 
 from crl import collector
-from crl.engine.compile import Compiled, _never, compile_variant
+from crl.engine.compile import Compiled, _never, compile_step, compile_variant
 from crl.engine.model import Model
 from crl.engine.relation import Derived, Relation
 from crl.errors import EvaluationError, UsageError
@@ -138,17 +138,16 @@ def _evaluate(program: Program, proofs: bool, stop_when, goals, kept: set[str], 
         for rel in recorded:
             history.setdefault(rel.name, []).append(rel.delta)
         stops_here = stop_when in layer.predicates
-        runs = _delta_runs(per_delta, layer.predicates, relations)
+        step = compile_step(_delta_runs(per_delta, layer.predicates, relations))
+        stop = relations[stop_when] if stops_here else None
         while changed:
-            if stops_here and relations[stop_when].facts:
+            if stop is not None and stop.facts:
                 complete = False
                 break
             iteration += 1
             if clock is not None:
                 clock[0] = iteration
-            for rel, earlier, run in runs:
-                if rel.delta and (not earlier or _all_have_old(earlier)):
-                    run()
+            step()
             _drop_unkept(filtered)
             changed = _advance(mine)
             if growing:
@@ -178,7 +177,8 @@ def _delta_runs(per_delta, layer_predicates, relations: dict[str, Relation]) -> 
     the same iteration (variants run rule by rule, atom by atom) and so writes it first. So when
     such an earlier relation has no old tuple yet (all its facts are its delta), every match of
     the variant was found already, and it is skipped: the planner's `effect` delta meeting the
-    one start state, which the `at` delta has just joined with every `effect`.
+    one start state, which the `at` delta has just joined with every `effect`. Those tests are
+    made inline by the layer's step function (compile.py's `compile_step`).
     """
     runs = []
     for rel, compiled in per_delta:
@@ -187,14 +187,6 @@ def _delta_runs(per_delta, layer_predicates, relations: dict[str, Relation]) -> 
                         if isinstance(lit, n.Atom) and lit.pred in layer_predicates)
         runs.append((rel, earlier, compiled.run))
     return runs
-
-
-def _all_have_old(relations) -> bool:
-    """Whether each relation has a tuple older than the last iteration's (`delta` is part of `facts`)."""
-    for rel in relations:
-        if len(rel.facts) == len(rel.delta):
-            return False
-    return True
 
 
 def _growing(rules, evaluated: set[str]) -> dict[str, list[Clause]]:
@@ -260,6 +252,6 @@ def _drop_unkept(filtered: list[tuple[Relation, set]]) -> None:
 def _advance(relations: list[Relation]) -> bool:
     changed = False
     for rel in relations:
-        if rel.advance():
+        if (rel.new or rel.delta) and rel.advance():  # a relation with neither has nothing to move
             changed = True
     return changed

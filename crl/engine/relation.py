@@ -16,6 +16,8 @@ Invariants, always:
 - every index holds exactly `facts`, keyed by the values at its positions (a bare value for
   one position, a tuple for several); a bucket is a dict used as an ordered set, so a tuple
   leaves it in O(1) and its tuples are iterated in the order they were indexed.
+- an index, once built, stays the same dict for the relation's life (it is only ever changed in
+  place), so compiled rules may keep it from one run to the next (crl/engine/compile.py).
 
 Under evaluation (crl/engine/evaluate.py), which only calls `add_inputs` and `advance`:
 - `delta` is a subset of `facts` (the tuples first derived in the last iteration), and
@@ -108,6 +110,12 @@ class Relation:
             self._keys[positions] = key
             self._index_rows(idx, key, self.facts)
         return idx
+
+    def rebuild_indexes(self) -> None:
+        """Fill every index again from `facts`, in place, after `facts` was written directly (in bulk)."""
+        for positions, idx in self.indexes.items():
+            idx.clear()
+            self._index_rows(idx, self._keys[positions], self.facts)
 
     def insert(self, row: tuple, provenance) -> None:
         """Add one tuple, or replace the provenance of one already there, keeping every index."""
