@@ -3,7 +3,8 @@
 Every change goes through the relation's methods (add_inputs, advance, insert, discard), mixed at
 random with indexes built at random moments; after each one, every index must hold exactly the
 facts, each bucket in the order the facts were added (evaluation's join order, hence its proofs,
-depends on it), and no empty bucket may be left behind by a removal.
+depends on it), and no empty bucket may be left behind by a removal. An index, once built, stays the
+same dict throughout (compiled rules keep it from one run to the next).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ operations = st.one_of(
     st.tuples(st.just("insert"), rows, provenances),
     st.tuples(st.just("discard"), rows),
     st.tuples(st.just("index"), positions),
+    st.tuples(st.just("bulk"), st.lists(rows, max_size=4)),
 )
 
 
@@ -44,8 +46,9 @@ def test_every_change_keeps_every_index_exact_and_in_insertion_order(shared, ops
     rel.add_inputs(given_rows, share=True)
     assert rel.facts is given_rows or not shared
     if shared:  # sharing is for a relation no rule derives (make_relations): evaluation never writes it
-        ops = [op for op in ops if op[0] != "derive"]
+        ops = [op for op in ops if op[0] not in ("derive", "bulk")]
     facts: dict = dict.fromkeys(rel.facts)  # the reference: row -> provenance, in the order rows were added
+    built: dict = {}  # each index as first built
     for op in ops:
         kind = op[0]
         if kind == "inputs":
@@ -64,9 +67,15 @@ def test_every_change_keeps_every_index_exact_and_in_insertion_order(shared, ops
         elif kind == "discard":
             rel.discard(op[1])
             facts.pop(op[1], None)
+        elif kind == "bulk":  # DuckDB's bulk load (crl/engine/duck.py): facts written at once, then the indexes
+            rel.facts.update(dict.fromkeys([row for row in op[1] if row not in rel.facts], 0))
+            rel.rebuild_indexes()
+            for row in op[1]:
+                facts.setdefault(row, 0)
         else:
-            rel.index(op[1])
+            built.setdefault(op[1], rel.index(op[1]))
         assert list(rel.facts.items()) == list(facts.items())
+        assert all(rel.indexes[where] is idx for where, idx in built.items())
         assert given_rows == set(shared)
         for where, idx in rel.indexes.items():
             assert {key: list(bucket) for key, bucket in idx.items()} == expected_index(facts, where), where
