@@ -18,8 +18,8 @@ and its shape drawn from the same table (`r3 at 4:1: p(X) <- q(X, c0)`), never i
 its constants or its file name.
 
 Invariant: a generated function never writes `facts` or an index; it only reads them and
-writes `new`, testing `t not in facts` first (and, with proofs, `t not in new`, so that the
-first derivation of a tuple is the one kept).
+writes `new`, testing `t not in facts` first (and, with proofs, writing with `setdefault`, so
+that the first derivation of a tuple is the one kept).
 """
 
 from __future__ import annotations
@@ -203,7 +203,10 @@ class _Writer:
         if step.source == "delta":
             source = self.delta_source or self.attr_of(rel, "delta")
         elif step.bound:
-            source = f"{self.index_of(rel, step.bound)}.get({self.key(lit, step.bound)}, ())"
+            # A key with no bucket (most lookups of a search) skips the loop without entering it.
+            self.emit(f"b{f} = {self.index_of(rel, step.bound)}.get({self.key(lit, step.bound)})", note)
+            self.emit(f"if b{f} is None: {self.fail()}")
+            source, note = f"b{f}", ""
         else:
             source = self.facts_of(rel)
         self.emit(f"for {f} in {source}:", note)
@@ -376,10 +379,10 @@ def _compile_variant(clause: Clause, delta_index: int | None, relations: dict[st
         w.env["_Derived"], w.env["_clock"] = Derived, clock
         w.recipe += [("_Derived", "value", Derived), ("_clock", "clock", None)]
         w.prelude.append(f"mark = _Derived({int(clause.id)}, _clock[0])")
-        w.emit(f"if t not in {target_facts} and t not in {target_new}: {target_new}[t] = mark")
+        w.emit(f"if t not in {target_facts}: {target_new}.setdefault(t, mark)")
     elif proofs:
         prov = _provenance(clause, fact_var)
-        w.emit(f"if t not in {target_facts} and t not in {target_new}: {target_new}[t] = {prov}")
+        w.emit(f"if t not in {target_facts}: {target_new}.setdefault(t, {prov})")
     else:
         w.emit(f"if t not in {target_facts}: {target_new}[t] = None")
     w.close_calls()
