@@ -20,6 +20,7 @@ from __future__ import annotations
 import weakref
 
 from crl import collector
+from crl.engine.model import Model
 from crl.engine.relation import Derived
 from crl.errors import UsageError
 from crl.program import arith
@@ -154,6 +155,9 @@ def extract_into(model, pred: str, args: tuple, index: dict[tuple, int], nodes: 
     if goal in index:
         return index[goal]
     provenance = model.provenance
+    # A model type that reads provenance its own way (DuckDB's rows, a bounded model's limits) is
+    # asked for every fact; the plain one's is read straight off its relations.
+    direct = type(model).provenance is Model.provenance
     facts_of: dict[str, object] = {}   # predicate -> its tuples and their provenance, for this call
     rules: dict[int, tuple] = {}       # rule id -> (clause, body predicates, instantiate), for this call
     # Each entry is a fact and its step once built: a fact is visited once to build its step
@@ -167,11 +171,14 @@ def extract_into(model, pred: str, args: tuple, index: dict[tuple, int], nodes: 
             if step is None:
                 if key in index:
                     continue
-                facts = facts_of.get(key[0])
-                if facts is None:
-                    facts = facts_of[key[0]] = model.relation(key[0]).facts
-                prov = facts[key[1]]
-                if type(prov) is Derived:
+                if direct:
+                    facts = facts_of.get(key[0])
+                    if facts is None:
+                        facts = facts_of[key[0]] = model.relation(key[0]).facts
+                    prov = facts[key[1]]
+                    if type(prov) is Derived:
+                        prov = provenance(*key)
+                else:
                     prov = provenance(*key)
                 if lemmas is not None:
                     step = lemmas.get(key)
