@@ -342,7 +342,8 @@ class _Store:
         if pred in self.loaded:
             return
         data = self._encode_columns(pred, self.relations[pred].facts)  # noqa: F841 (read by name in the SQL)
-        self.con.execute(f"CREATE OR REPLACE TABLE {self.schema.table(pred)} AS SELECT * FROM data")
+        cols = ", ".join(f"{c}::{self.schema.column_type(pred, p)} AS {c}" for p, c in enumerate(self.columns(pred)))
+        self.con.execute(f"CREATE OR REPLACE TABLE {self.schema.table(pred)} AS SELECT {cols} FROM data")
         self.loaded.add(pred)
 
     def run_layer(self, program, layer, mine, iteration: int, proofs: bool, scope) -> int:
@@ -503,15 +504,19 @@ class _Store:
         kinds = self.schema.kinds[pred]
         if len(args) != len(kinds):
             return None
-        out = [self.value(v, kind) for v, kind in zip(args, kinds)]
+        out = [self.value(v, kind, self.schema.column_type(pred, p) == "INTEGER")
+               for p, (v, kind) in enumerate(zip(args, kinds))]
         return None if None in out else out
 
-    def value(self, value, kind: str) -> int | None:
-        """A value as a column of `kind` holds it, or None when no value of that column can equal it.
+    def value(self, value, kind: str, narrow: bool = False) -> int | None:
+        """A value as a column of `kind` holds it, or None when no value of that column can equal it
+        (`narrow`: the column is stored on 32 bits, so it holds no integer beyond them).
 
         Unlike `Schema.encode` this never interns: a symbol DuckDB has never seen is in no table."""
         if type(value) is str:
             return self.schema.symbols.get(value) if kind in (sql.SYM, sql.MIXED) else None
+        if narrow:
+            return value if type(value) is int and sql.INT32[0] <= value <= sql.INT32[1] else None
         if type(value) is int and (kind == sql.INT and sql.INT64[0] <= value <= sql.INT64[1]
                                    or kind == sql.MIXED and sql.INT64[0] <= value < sql.SYM_BASE):
             return value
@@ -558,7 +563,7 @@ class _Store:
         cols = self.columns(pred)
         params = []
         for p, value in sorted((known or {}).items()):
-            key = self.value(value, kinds[p])
+            key = self.value(value, kinds[p], self.schema.column_type(pred, p) == "INTEGER")
             if key is None:
                 return
             params.append(key)
@@ -662,10 +667,12 @@ class LayerSQL:
                       for p in preds}
         self.empty = {}
         for pred in preds:
-            cols = [f"NULL::BIGINT AS {c}" for c in sql.key_columns(len(schema.kinds[pred]))]
+            cols = [f"NULL::{schema.column_type(pred, p)} AS {c}"
+                    for p, c in enumerate(sql.key_columns(len(schema.kinds[pred])))]
             if proofs:
+                types = sql.subst_types([c for c in self.clauses if c.head.pred == pred], schema)
                 cols += ["NULL::INTEGER AS rule", "NULL::INTEGER AS rank"] + \
-                        [f"NULL::BIGINT AS v{i}" for i in range(self.width[pred])]
+                        [f"NULL::{t} AS v{i}" for i, t in enumerate(types)]
             self.empty[pred] = f"SELECT {', '.join(cols)} LIMIT 0"
         for clause in self.clauses:
             pred = clause.head.pred

@@ -15,6 +15,10 @@ Semantics are crl's, never the SQL engine's:
   then evaluates the stratum). `INT` against `SYM` is statically false (the rule variant is
   dropped), `!=` across them statically true. An integer outside 64 bits (`BAD`) keeps the stratum
   in Python.
+- a table's `INT` column is stored as a 32-bit INTEGER when every value it can ever hold provably fits
+  (`Schema.narrow`: its input facts fit, and every rule writes into it only a constant that fits or a
+  variable read from such a column); a fact then takes less memory and its joins hash less. Arithmetic
+  is always on BIGINT, and a value that would not fit makes DuckDB raise (Python then takes the stratum).
 - arithmetic and ordering over a symbol or mixed column keep the stratum in Python, where they
   raise `type_error` exactly when a rule reaches them.
 - `/` and `mod` are DuckDB's `//` and `%` on BIGINT, which truncate toward zero like crl's;
@@ -39,6 +43,7 @@ from crl.syntax import nodes as n
 NONE, INT, SYM, MIXED, BAD = "none", "int", "sym", "mixed", "bad"  # a column's kind; NONE: never a value;
 # BAD: an integer beyond 64 bits (or beyond 2^62 beside symbols), which SQL cannot hold crl's way
 INT64 = (-(2**63), 2**63 - 1)
+INT32 = (-(2**31), 2**31 - 1)
 SYM_BASE = 2**62  # symbol number k is SYM_BASE + k; in a MIXED column every integer is below SYM_BASE
 _CMP = {"=": "=", "!=": "<>", "<": "<", "<=": "<=", ">": ">", ">=": ">="}
 _OPS = {"+": "+", "-": "-", "*": "*", "/": "//", "mod": "%", "band": "&", "bor": "|"}
@@ -86,9 +91,15 @@ class Schema:
     tables: dict[str, int]
     symbols: dict[str, int] = field(default_factory=dict)
     names: list[str] = field(default_factory=list)
+    narrow: dict[str, list[bool]] = field(default_factory=dict)  # pred -> per column: stored as a 32-bit INTEGER
 
     def table(self, pred: str) -> str:
         return f"t{self.tables[pred]}"
+
+    def column_type(self, pred: str, p: int) -> str:
+        """The SQL type a table stores column `p` of `pred` as."""
+        columns = self.narrow.get(pred, ())
+        return "INTEGER" if p < len(columns) and columns[p] else "BIGINT"  # a 0-ary table's `z`: BIGINT
 
     def intern(self, symbol: str) -> int:
         number = self.symbols.get(symbol)
@@ -131,7 +142,44 @@ def column_types(program: Program) -> Schema:
             if new != old:
                 kinds[clause.head.pred] = new
                 changed = True
+    schema.narrow = _narrow(program, kinds)
     return schema
+
+
+def _fits(value) -> bool:
+    return type(value) is int and INT32[0] <= value <= INT32[1]
+
+
+def _narrow(program: Program, kinds: dict[str, list[str]]) -> dict[str, list[bool]]:
+    """Per predicate and column, whether every value it can hold fits 32 bits: the greatest fixpoint of
+    "an INT column whose input facts fit, into which every rule writes a constant that fits or a variable
+    that a positive body atom reads from such a column" (so by induction over derivations every fact fits)."""
+    narrow = {pred: [k == INT for k in ks] for pred, ks in kinds.items()}
+    for pred, rows in program.facts.items():
+        for p in range(len(narrow[pred])):
+            narrow[pred][p] = narrow[pred][p] and all(_fits(row[p]) for row in rows)
+    changed = True
+    while changed:
+        changed = False
+        for clause in program.rules:
+            head = narrow[clause.head.pred]
+            for p, arg in enumerate(clause.head.args):
+                if head[p] and not _writes_narrow(clause, arg, narrow):
+                    head[p] = False
+                    changed = True
+    return narrow
+
+
+def _writes_narrow(clause: Clause, arg, narrow) -> bool:
+    if isinstance(arg, n.Const):
+        return _fits(arg.value)
+    return isinstance(arg, n.Var) and _read_narrow(clause, arg.name, narrow)
+
+
+def _read_narrow(clause: Clause, name: str, narrow) -> bool:
+    """Whether a positive body atom reads variable `name` from a column that fits 32 bits."""
+    return any(isinstance(a, n.Var) and a.name == name and narrow[atom.pred][q]
+               for atom in clause.positives for q, a in enumerate(atom.args))
 
 
 def _rule_kinds(clause: Clause, schema: Schema) -> list[str] | None:
@@ -207,11 +255,13 @@ def translate(clause: Clause, delta_index: int | None, schema: Schema, *, kinds_
         if isinstance(term, n.Negate):
             inner, k = expr(term.operand)
             _need_int(k, "-")
-            return f"(-{inner})", INT
+            return f"(-CAST({inner} AS BIGINT))", INT
         left, lk = expr(term.left)
         right, rk = expr(term.right)
         _need_int(lk, term.op)
         _need_int(rk, term.op)
+        # on 64 bits whatever the columns store (a narrow column's values are INTEGER)
+        left, right = f"CAST({left} AS BIGINT)", f"CAST({right} AS BIGINT)"
         if term.op in _OPS:
             return f"({left} {_OPS[term.op]} {right})", INT
         if term.op == "bxor":
@@ -340,9 +390,21 @@ def _need_int(k: str, op: str) -> None:
 
 def width(clauses, schema: Schema) -> int:
     """The number of substitution columns a predicate's table needs: the most any of its rules stores."""
-    out = 0
+    return len(subst_types(clauses, schema))
+
+
+def subst_types(clauses, schema: Schema) -> list[str]:
+    """The SQL type of each substitution column of a predicate's table (`width` of them): INTEGER when
+    every rule storing a variable there reads it from a column that fits 32 bits, else BIGINT."""
+    out: list[bool] = []
     for clause in clauses:
         variant = translate(clause, None, schema, kinds_only=True)
-        if variant is not None:
-            out = max(out, len(variant.subst))
-    return out
+        if variant is None:
+            continue
+        for i, (name, kind) in enumerate(variant.subst):
+            fits = kind == INT and _read_narrow(clause, name, schema.narrow)
+            if i < len(out):
+                out[i] = out[i] and fits
+            else:
+                out.append(fits)
+    return ["INTEGER" if fits else "BIGINT" for fits in out]
