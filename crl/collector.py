@@ -71,12 +71,12 @@ def paused(keep: bool = False) -> Iterator[None]:
     >>> gc.isenabled()
     True
     """
+    global _froze
     enabled = gc.isenabled()
     gc.disable()
     try:
         yield
         if keep and _keeping is not None and gc.get_count()[0] >= _keeping:
-            global _froze
             gc.freeze()  # the young generation's count: tracked objects made since the last collection
             _froze = True
     finally:

@@ -77,7 +77,9 @@ def test_after_a_freeze_of_its_own_a_pause_does_not_count_the_frozen_objects(mon
             patch.setattr(gc, "get_freeze_count", lambda: pytest.fail("counted the frozen objects"))
             with collector.paused():
                 pass
-        assert gc.get_freeze_count() == frozen and gc.isenabled()
+        # Left frozen (an unfreeze would empty the count); objects frozen then and freed since, such as
+        # the first pause's own context manager, leave the count, so it may have dropped a little.
+        assert len(built) <= gc.get_freeze_count() <= frozen and gc.isenabled()
     finally:
         collector.keep_built(False)
         gc.unfreeze()

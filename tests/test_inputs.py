@@ -485,3 +485,27 @@ def test_a_csv_file_reads_as_a_simple_rfc_4180_reader_says(tmp_path_factory, ari
     else:
         assert expected == ("rows", rows)
         assert all(type(v) in (int, str) for row in rows for v in row)
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "mkfifo"), reason="needs named pipes")
+def test_a_fact_file_that_is_a_pipe_is_read_once(tmp_path):
+    import os
+    import threading
+
+    fifo = tmp_path / "edge.tsv"
+    os.mkfifo(fifo)
+    writer = threading.Thread(target=fifo.write_text, args=("1\t2\n2\t3\n",))
+    writer.start()
+    try:
+        rows = inputs.read_facts(fifo, "edge.tsv", 2, pred="edge")
+    finally:
+        writer.join(timeout=10)
+    assert sorted(rows) == [(1, 2), (2, 3)]
+
+
+@pytest.mark.parametrize("changed", [b"1.5\t2\n", b"1\tnull\n", b'1\t"2"\n', b"1e3\t2\n"])
+def test_a_block_changed_since_the_first_pass_goes_to_the_careful_reader(changed):
+    # The integer reader's second pass reads each block again; a file changed in between must not
+    # let JSON make floats, nulls or strings into rows.
+    with pytest.raises(inputs._NotPlain):
+        list(inputs._block_rows(changed, 1, "\t", 2))

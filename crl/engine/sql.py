@@ -34,6 +34,7 @@ columns `c<position>`, symbols are numbers, and a comment names a rule by its nu
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from operator import itemgetter
 
 from crl.engine.joins import plan_rule
 from crl.program import Program
@@ -157,7 +158,9 @@ def _narrow(program: Program, kinds: dict[str, list[str]]) -> dict[str, list[boo
     narrow = {pred: [k == INT for k in ks] for pred, ks in kinds.items()}
     for pred, rows in program.facts.items():
         for p in range(len(narrow[pred])):
-            narrow[pred][p] = narrow[pred][p] and all(_fits(row[p]) for row in rows)
+            if narrow[pred][p] and rows:  # an INT column: integers only, so its least and greatest decide
+                column = list(map(itemgetter(p), rows))
+                narrow[pred][p] = _fits(min(column)) and _fits(max(column))
     changed = True
     while changed:
         changed = False

@@ -21,6 +21,7 @@ The rows come back as one frozen `Rows`, which the engine takes as an input rela
 
 from __future__ import annotations
 
+import io
 import json
 import re
 import sys
@@ -28,12 +29,15 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from itertools import chain, repeat
 from pathlib import Path
-from typing import BinaryIO
 
 from crl import collector
 from crl.errors import InputError, ProgramError, Source, Span
 from crl.program.arith import INT_LIMIT, MAX_DIGITS
 from crl.syntax import nodes as n
+
+TYPE_CHECKING = False  # typing stays out of start-up (crl/syntax/parse.py)
+if TYPE_CHECKING:
+    from typing import BinaryIO
 
 MAX_FILE_BYTES = 1 << 30
 """The largest fact file crl reads (1 GiB, about 80 million short facts): a file that is not all integers is read whole."""
@@ -130,6 +134,13 @@ def _decode(file: BinaryIO, kind: str, path: Path, shown: str, arity: int | None
             where: Span | None) -> Rows:
     if kind == "parquet":
         return _parquet(path, shown, arity, pred, span)
+    if not file.seekable():  # a pipe (e.g. a FIFO): read once, within the limit a file's size is held to
+        data = file.read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:
+            raise InputError(f"{shown} has more than the {MAX_FILE_BYTES:,} bytes a fact file may", span,
+                             hint="split it into several files, or keep the data in a database")
+        file = io.BytesIO(data)
+        del data
     rows = _all_integers(file, "\t" if kind == "tsv" else ",", arity)
     if rows is not None:
         return rows
@@ -230,6 +241,8 @@ def _shape(block: bytes, sep: str, fields: int) -> int | None:
 
 def _block_rows(block: bytes, lines: int, sep: str, fields: int) -> Iterator[tuple]:
     """The rows of one block of `lines` lines that passed `_shape`, or _NotPlain."""
+    if _shape(block, sep, fields) != lines:  # the file changed since the first pass: JSON could read `1.5`
+        raise _NotPlain
     ends = block.endswith(b"\n")
     # Each newline becomes a comma as each separator does; after a final newline a 0 closes the array, dropped below.
     try:

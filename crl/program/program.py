@@ -27,7 +27,6 @@ from crl.program.strata import Strata, stratify
 from crl.syntax import nodes as n
 from crl.syntax.include import load_items
 from crl.syntax.parse import parse_text
-from crl.syntax.plain import parse_plain
 
 
 class Program:
@@ -421,7 +420,7 @@ def _dynamics_items_cached() -> tuple[n.Item, ...]:
 
     text = grid.dynamics_source()
     source = Source(DYNAMICS_NAME, text)
-    return (parse_plain(text, source) or parse_text(text, source)).items
+    return parse_text(text, source).items  # the plain reader's, without lark (crl/syntax/plain.py)
 
 
 def _dynamics_items() -> list[n.Item]:

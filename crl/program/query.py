@@ -15,6 +15,7 @@ and it needs only the parser, a program's arities and ground arithmetic.
 from __future__ import annotations
 
 from collections.abc import Collection
+
 from crl.errors import EvaluationError, ParseError, ProgramError, Source, Span, UsageError
 from crl.program import arith
 from crl.program.clauses import Clause, bound_variables, lower_rule

@@ -190,8 +190,16 @@ def _compact_encoder():
     make = getattr(json.encoder, "c_make_encoder", None)
     if make is None:  # a Python without json's C accelerator
         return plain.encode
-    run = make(None, plain.default, json.encoder.encode_basestring, None, plain.key_separator,
-               plain.item_separator, False, False, True)
+    # The arguments JSONEncoder.iterencode passes (CPython 3.11-3.13); a Python whose private
+    # signature differs, or whose encoder writes otherwise, gets the public encoder instead.
+    probe = {"a": [1, -2, "é\n\"", None, True], "": {}}
+    try:
+        run = make(None, plain.default, json.encoder.encode_basestring, None, plain.key_separator,
+                   plain.item_separator, False, False, True)
+        if "".join(run(probe, 0)) != plain.encode(probe):
+            return plain.encode
+    except Exception:
+        return plain.encode
     return lambda value: "".join(run(value, 0))
 
 

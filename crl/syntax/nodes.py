@@ -143,6 +143,9 @@ class Const(_Node):
 
 
 # Binary operators in crl spelling, and how tight each binds (higher binds tighter).
+MAX_DIGITS = 4000
+"""The most digits an integer literal may have (crl/syntax/parse.py and crl/syntax/plain.py refuse longer ones)."""
+
 PRECEDENCE = {"bor": 1, "bxor": 2, "band": 3, "bshl": 4, "bshr": 4, "+": 5, "-": 5, "*": 6, "/": 6, "mod": 6}
 
 

@@ -18,6 +18,7 @@ import stat
 import sys
 from functools import cache
 from pathlib import Path
+
 from crl.errors import ParseError, Source, Span, span_of
 from crl.syntax import nodes as n
 from crl.syntax.plain import parse_plain
@@ -122,7 +123,7 @@ def _expected(names) -> str:
     return ", ".join(described)
 
 
-MAX_DIGITS = 4000
+MAX_DIGITS = n.MAX_DIGITS
 """The longest integer literal crl reads; Python's conversion is quadratic in the digits."""
 
 

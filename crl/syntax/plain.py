@@ -4,7 +4,7 @@ Owns: `parse_plain`, which reads text made only of grid blocks and rules `head :
 atoms, `not` atoms and one comparison of arithmetic terms (variables, integers, lowercase
 symbols, binary operators, no parentheses), with `%` comments; and which gives up (returns
 None) on anything else: facts, strings, parentheses in terms, unary minus, `/`, `?-`,
-directives, grid blocks, other comments, reserved words out of place, or any text that does
+directives, legends, other comments, reserved words out of place, or any text that does
 not follow the grammar. The caller then parses with lark, which also reports every error.
 Does not own: errors or the grammar (grammars/crl.lark, crl/syntax/parse.py).
 
@@ -27,8 +27,8 @@ _TOKEN = re.compile(r"(?P<ws>[ \t\f\r\n]+)|(?P<comment>%[^\n]*)|(?P<grid>grid[ \
                     r"|(?P<name>[a-z][A-Za-z0-9_]*)|(?P<int>[0-9]+)|(?P<punct>:-|!=|<=|>=|[<>=.,()+*-])")
 _CMP = frozenset({"=", "!=", "<", "<=", ">", ">="})
 # Binary operators and how tight each binds, as in the grammar; all associate to the left.
-_BINARY = {"bor": 1, "bxor": 2, "band": 3, "bshl": 4, "bshr": 4, "+": 5, "-": 5, "*": 6, "mod": 6}
-_MAX_DIGITS = 4000  # crl/syntax/parse.py's MAX_DIGITS: a longer literal is lark's to report
+_BINARY = {op: tight for op, tight in n.PRECEDENCE.items() if op != "/"}  # `/` is not a token here: lark's
+_MAX_DIGITS = n.MAX_DIGITS  # a longer literal is lark's to report
 # Lark's tree of a long expression is as deep as its operators are many, and transforming a deep
 # tree runs out of stack (a parse_error, "nested too deeply"; ~500 operators): longer ones are lark's.
 _MAX_OPERATORS = 100
