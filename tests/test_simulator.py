@@ -91,14 +91,21 @@ def test_an_unknown_move_is_a_programming_error():
         sim.step(sim.reset(), "north")
 
 
-@settings(max_examples=60, deadline=None)
-@given(gridgen.maps(lava=True), st.lists(st.sampled_from(sorted(MOVES)), max_size=40), st.integers(0, 2**16))
-def test_the_simulator_steps_like_the_reference(text, moves, seed):
+def _lava_world(text: str, seed: int):
+    """The world of a generated map whose lava cells are, at random, blocked or with forbidden moves."""
     rng = random.Random(seed)
     lava = {(x, y) for y, row in enumerate(bfs.read_map(text).rows) for x, c in enumerate(row) if c == "~"}
     blocked = frozenset(c for c in lava if rng.random() < 0.5)
     forbidden = frozenset((x, y, m) for x, y in lava - blocked for m in MOVES if rng.random() < 0.5)
-    sim = Simulator(dataclasses.replace(world_of(text, {"~": "lava"}), blocked=blocked, forbidden=forbidden))
+    return dataclasses.replace(world_of(text, {"~": "lava"}), blocked=blocked, forbidden=forbidden)
+
+
+@settings(max_examples=60, deadline=None)
+@given(gridgen.maps(lava=True), st.lists(st.sampled_from(sorted(MOVES)), max_size=40), st.integers(0, 2**16))
+def test_the_simulator_steps_like_the_reference(text, moves, seed):
+    world = _lava_world(text, seed)
+    blocked, forbidden = world.blocked, world.forbidden
+    sim = Simulator(world)
     grid = bfs.read_map(text)
     start, _goals, keys, doors = bfs.read_cells(grid, {"~"})
     state, mine = sim.reset(), (start, frozenset())
@@ -193,11 +200,9 @@ def test_the_generator_command_line_writes_a_world_the_decoder_reads():
 @settings(max_examples=60, deadline=None)
 @given(gridgen.maps(lava=True), st.lists(st.sampled_from(sorted(MOVES)), max_size=40), st.integers(0, 2**16))
 def test_a_replay_is_the_reference_stepped_move_by_move(text, moves, seed):
-    rng = random.Random(seed)
-    lava = {(x, y) for y, row in enumerate(bfs.read_map(text).rows) for x, c in enumerate(row) if c == "~"}
-    blocked = frozenset(c for c in lava if rng.random() < 0.5)
-    forbidden = frozenset((x, y, m) for x, y in lava - blocked for m in MOVES if rng.random() < 0.5)
-    replay = Simulator(dataclasses.replace(world_of(text, {"~": "lava"}), blocked=blocked, forbidden=forbidden)).replay(moves)
+    world = _lava_world(text, seed)
+    blocked, forbidden = world.blocked, world.forbidden
+    replay = Simulator(world).replay(moves)
     grid = bfs.read_map(text)
     start, goals, keys, doors = bfs.read_cells(grid, {"~"})
     pos, held, path, invalid = start, frozenset(), [start], []
