@@ -73,3 +73,14 @@ def test_arithmetic_past_32_bits_on_narrow_columns_stays_in_duckdb():
     model = assert_same(program, "duckdb")
     assert (2**31,) in model.facts("m") and ((2**31 - 1) ** 2,) in model.facts("d")
     assert all("raised" not in why for _, _, why in model.engines), model.engines
+
+
+def test_show_sql_says_how_each_column_is_stored(tmp_path, capsys):
+    from crl import cli
+
+    world = tmp_path / "tc.crl"
+    world.write_text("edge(1, 3000000000).\nedge(2, 3).\n"
+                     "path(X, Y) :- edge(X, Y).\npath(X, Z) :- path(X, Y), edge(Y, Z).\n", encoding="utf-8")
+    assert cli.main(["show", "sql", str(world)]) == 0
+    tables = [line for line in capsys.readouterr().out.splitlines() if "columns" in line]
+    assert tables == ["-- t1: path/2, columns c0 int INTEGER, c1 int BIGINT"]

@@ -863,7 +863,7 @@ def sql_text(program: Program, *, proofs: bool = True) -> list[str]:
         for pred in sorted(plan.once):
             shown = pred if n._BARE_SYMBOL.match(pred) else "a predicate"
             lines.append(f"-- {schema.table(pred)}: {shown}/{len(schema.kinds[pred])}, columns "
-                         + ", ".join(f"c{p} {k}" for p, k in enumerate(schema.kinds[pred])))
+                         + ", ".join(f"c{p} {k} {schema.column_type(pred, p)}" for p, k in enumerate(schema.kinds[pred])))
             if plan.once[pred]:
                 lines.append("-- iteration 1 (every rule over all facts):")
                 lines.append(plan.step(pred, plan.once[pred], 1) + ";")
