@@ -661,16 +661,17 @@ class LayerSQL:
         self.once: dict[str, list[str]] = {p: [] for p in preds}
         self.per_delta: dict[str, list[tuple[str, str]]] = {p: [] for p in preds}
         self.subst: dict[str, dict[int, list]] = {p: {} for p in preds}
-        self.width = {p: sql.width([c for c in self.clauses if c.head.pred == p], schema) if proofs else 0
-                      for p in preds}
+        # Each predicate's substitution columns' types (their number is the table's width), translated once.
+        types = {p: sql.subst_types([c for c in self.clauses if c.head.pred == p], schema) if proofs else []
+                 for p in preds}
+        self.width = {p: len(types[p]) for p in preds}
         self.empty = {}
         for pred in preds:
             cols = [f"NULL::{schema.column_type(pred, p)} AS {c}"
                     for p, c in enumerate(sql.key_columns(len(schema.kinds[pred])))]
             if proofs:
-                types = sql.subst_types([c for c in self.clauses if c.head.pred == pred], schema)
                 cols += ["NULL::INTEGER AS rule", "NULL::INTEGER AS rank"] + \
-                        [f"NULL::{t} AS v{i}" for i, t in enumerate(types)]
+                        [f"NULL::{t} AS v{i}" for i, t in enumerate(types[pred])]
             self.empty[pred] = f"SELECT {', '.join(cols)} LIMIT 0"
         for clause in self.clauses:
             pred = clause.head.pred

@@ -391,13 +391,9 @@ def _need_int(k: str, op: str) -> None:
         raise Ineligible(f"'{op}' over an integer beyond 64 bits")
 
 
-def width(clauses, schema: Schema) -> int:
-    """The number of substitution columns a predicate's table needs: the most any of its rules stores."""
-    return len(subst_types(clauses, schema))
-
-
 def subst_types(clauses, schema: Schema) -> list[str]:
-    """The SQL type of each substitution column of a predicate's table (`width` of them): INTEGER when
+    """The SQL type of each substitution column of a predicate's table, as many as the most any of its
+    rules stores (the table's width): INTEGER when
     every rule storing a variable there reads it from a column that fits 32 bits, else BIGINT."""
     out: list[bool] = []
     for clause in clauses:
