@@ -77,19 +77,21 @@ class Simulator:
 
     def _try(self, pos: Cell, keys: frozenset[str], move: str) -> tuple[Cell, frozenset[str], str | None]:
         """`step` on a bare position and keys: what a replay of thousands of moves runs, with no State each."""
-        if move not in MOVES:
+        step = MOVES.get(move)
+        if step is None:
             raise ValueError(f"unknown move {move!r}: the moves are {', '.join(MOVES)}")
         world = self.world
         x, y = pos
-        if (x, y, move) in world.forbidden:
+        if world.forbidden and (x, y, move) in world.forbidden:
             return pos, keys, "no_move"
-        dx, dy = MOVES[move]
-        target = (x + dx, y + dy)
-        if not (0 <= target[0] < world.width and 0 <= target[1] < world.height):
+        x += step[0]
+        y += step[1]
+        if not (0 <= x < world.width and 0 <= y < world.height):
             return pos, keys, "edge"
+        target = (x, y)
         if target in world.walls:
             return pos, keys, "wall"
-        if target in world.blocked:
+        if world.blocked and target in world.blocked:
             return pos, keys, "blocked"
         door = world.doors.get(target)
         if door is not None and door not in keys:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from crl import collector
 from crl.engine import Model, evaluate
@@ -28,9 +29,10 @@ from crl.syntax.nodes import format_fact
 Cell = tuple[int, int]
 
 
-@dataclass(frozen=True, init=False)
-class Step:
-    """One move of a plan: where it goes, and why it is allowed (read off the proof)."""
+class Step(NamedTuple):
+    """One move of a plan: where it goes, and why it is allowed (read off the proof).
+
+    A named tuple: a plan has a step per move, thousands of them, and a tuple is made in C."""
 
     number: int
     move: str
@@ -39,11 +41,6 @@ class Step:
     node: int          # the proof node that derives the state after this move
     rule: str          # the rule of that node, as written, with its location
     picked: tuple[str, ...] = ()  # the keys this move picks up
-
-    def __init__(self, number: int, move: str, to: Cell, reason: str, node: int, rule: str,
-                 picked: tuple[str, ...] = ()):
-        # A plan has a step per move, thousands of them: one update, not a frozen field's setattr each.
-        self.__dict__.update(number=number, move=move, to=to, reason=reason, node=node, rule=rule, picked=picked)
 
     def __str__(self) -> str:
         return f"{self.number}. {self.move} to ({self.to[0]},{self.to[1]}): {self.reason}"
@@ -167,21 +164,21 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), throu
     predicates in `through`: in a plan through subgoals, the lemmas that start each segment);
     `state_args` picks (X, Y, M) out of a state's arguments.
     """
-    nodes = proof.nodes
+    rows = proof.rows  # (pred, args, clause, premises) per node: the proof's shape, without its nodes
     links = through | {"at"}
     chain: list[int] = []
     states: list[tuple] = []  # the (X, Y, M) of each node in `chain`
-    node = nodes[-1]
+    row = rows[-1]
     while True:
         # The first premise on a link is the state (or lemma) before; a node with none is the start.
-        for i in node.premises:
-            if nodes[i].pred in links:
+        for i in row[3]:
+            if rows[i][0] in links:
                 break
         else:
             break
-        node = nodes[i]
-        if node.pred == "at":
-            state = node.args[state_args]
+        row = rows[i]
+        if row[0] == "at":
+            state = row[1][state_args]
             if not states or states[-1] != state:
                 chain.append(i)
                 states.append(state)
@@ -197,13 +194,15 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), throu
         picked_at[letter] = 0
         keys.append(letter)
     steps: list[Step] = []
+    moves: list[str] = []
     rules: dict[int, str] = {}  # id(clause) -> how a step names it: a few rules serve thousands of steps
     doors, goals, last = world.doors, world.goals, len(chain) - 1
+    add_step, add_move = steps.append, moves.append
     for number, (i, prev, here, mask) in enumerate(zip(chain[1:], path, path[1:], masks[1:]), start=1):
         move = DIRECTIONS.get((here[0] - prev[0], here[1] - prev[1]))
         if move is None:
             raise WorldError(f"the dynamics derived a jump from {prev} to {here}; plans move one cell at a time")
-        clause = nodes[i].clause
+        clause = rows[i][2]
         gained = mask & ~masks[number - 1]
         new: tuple[str, ...] = ()
         if gained:
@@ -224,8 +223,8 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), throu
         rule = rules.get(id(clause))
         if rule is None:
             rule = rules[id(clause)] = f"{clause.text.strip()} ({clause.where})" if clause else "axiom"
-        steps.append(Step(number, move, here, reason, i, rule, new))
-    moves = [s.move for s in steps]
+        add_step(Step(number, move, here, reason, i, rule, new))
+        add_move(move)
     return Plan(world, True, moves=moves, path=path, keys=keys, steps=steps, proof=proof)
 
 

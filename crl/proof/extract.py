@@ -34,7 +34,7 @@ class Node:
     A plain class with slots rather than a dataclass: proofs have hundreds of thousands of
     nodes, and this is built once per node. Treat it as immutable. `subst` and `checks` are
     given, or rebuilt when first read (`rebuild`: the rule's compiled `instantiate` and the
-    premises' arguments): a plan's proof is counted and followed, and its substitutions are
+    fact's provenance, its rule id and premises' arguments): a plan's proof is counted and followed, and its substitutions are
     only read when it is written out.
     """
 
@@ -64,8 +64,8 @@ class Node:
         return self._checks
 
     def _rebuilt(self) -> None:
-        instantiate, premises = self._rebuild
-        self._subst, self._checks = instantiate(premises)
+        instantiate, prov = self._rebuild  # the rule's `instantiate`, and the provenance: (rule id, premises...)
+        self._subst, self._checks = instantiate(prov[1:])
         self._rebuild = None
 
     @property
@@ -77,28 +77,55 @@ class Node:
 
 
 class Proof:
-    """A derivation DAG of `goal`; `nodes[-1]` is the goal, premises always precede their node."""
+    """A derivation DAG of `goal`; `nodes[-1]` is the goal, premises always precede their node.
 
-    def __init__(self, model, nodes: list[Node]):
+    Made either from its `nodes` or, by `extract`, from `rows`, one `(pred, args, clause, premises,
+    rebuild)` per node (`rebuild`: what rebuilds its subst and checks, None for an axiom): the nodes
+    are then made from the rows when first read. `crl plan` counts a plan's proof and follows its
+    chain of states (`rows`), and reads its nodes only when it writes the proof out.
+    """
+
+    def __init__(self, model, nodes: list[Node] | None = None, *, rows: list[tuple] | None = None):
         self.model = model
-        self.nodes = nodes
+        self._nodes = nodes
+        self._rows = rows
+
+    @property
+    def nodes(self) -> list[Node]:
+        if self._nodes is None:
+            self._nodes = [Node(pred, args, None) if clause is None else Node(pred, args, clause, premises, (), (), rebuild)
+                           for pred, args, clause, premises, rebuild in self._rows]
+        return self._nodes
+
+    @property
+    def rows(self) -> list[tuple]:
+        """`(pred, args, clause, premises, ...)` per node, in the nodes' order: what reading a proof's
+        shape needs, without its nodes (fields past the fourth are extraction's own)."""
+        if self._rows is None:
+            self._rows = [(node.pred, node.args, node.clause, node.premises) for node in self._nodes]
+        return self._rows
 
     @property
     def goal(self) -> Node:
-        return self.nodes[-1]
+        if self._nodes is None:
+            pred, args, clause, premises, rebuild = self._rows[-1]
+            return Node(pred, args, None) if clause is None else Node(pred, args, clause, premises, (), (), rebuild)
+        return self._nodes[-1]
 
     @property
     def steps(self) -> int:
-        return sum(1 for node in self.nodes if node.clause is not None)
+        if self._nodes is None:
+            return sum(1 for row in self._rows if row[2] is not None)
+        return sum(1 for node in self._nodes if node.clause is not None)
 
     @property
     def axioms(self) -> int:
-        return sum(1 for node in self.nodes if node.clause is None)
+        return len(self) - self.steps
 
     def heights(self) -> list[int]:
         out: list[int] = []
-        for node in self.nodes:
-            out.append(1 + max((out[p] for p in node.premises), default=0) if node.clause is not None else 0)
+        for row in self.rows:
+            out.append(1 + max((out[p] for p in row[3]), default=0) if row[2] is not None else 0)
         return out
 
     @property
@@ -106,7 +133,7 @@ class Proof:
         return self.heights()[-1]
 
     def __len__(self) -> int:
-        return len(self.nodes)
+        return len(self._nodes if self._nodes is not None else self._rows)
 
     def to_json(self, program: bool = True) -> dict:
         """The proof as a `crl-proof` document; `program=False` without its program and digest."""
@@ -130,10 +157,89 @@ Lemmas = dict
 
 
 def extract(model, pred: str, args: tuple, lemmas: Lemmas | None = None) -> Proof:
-    """The recorded derivation of `pred(args)` as a DAG, in topological order."""
+    """The recorded derivation of `pred(args)` as a DAG, in topological order.
+
+    Without `lemmas`, from a model whose provenance is read straight off its relations, the
+    walk is `_rows`: the nodes `extract_into` appends, in its order, as rows (`Proof`)."""
+    if lemmas is None and type(model).provenance is Model.provenance:
+        _check_goal(model, pred, args)
+        with collector.paused():
+            return Proof(model, rows=_rows(model, pred, tuple(args)))
     nodes: list[Node] = []
     extract_into(model, pred, args, {}, nodes, lemmas)
     return Proof(model, nodes)
+
+
+def _check_goal(model, pred: str, args) -> None:
+    if not model.proofs:
+        raise UsageError("this model was evaluated without proofs", hint="evaluate with proofs=True (the default)")
+    if not model.contains(pred, tuple(args)):
+        raise UsageError(f"{n.format_fact(pred, tuple(args))} is not in the model")
+
+
+def _rows(model, pred: str, args: tuple) -> list[tuple]:
+    """The derivation of `pred(args)` (in the model) as `Proof` rows: a depth-first walk, premises in
+    body order, each fact a row once, after its premises.
+
+    The same walk as `extract_into`'s, with what a proof of thousands of steps costs per fact cut
+    down: the fact being built is in locals and its unfinished ancestors on a stack, each with
+    the premise it waits for, so a premise is looked up once (its node id, or its provenance if
+    it has none yet) and every fact's arguments are hashed three times in all.
+    """
+    relation, provenance = model.relation, model.provenance
+    index: dict[str, dict[tuple, int]] = {}    # predicate -> its facts' node ids
+    rules: dict[int, tuple] = {}                # rule id -> (clause, body predicates, their index and facts, instantiate)
+    rows: list[tuple] = []
+    append = rows.append
+
+    def rule_of(rule: int) -> tuple:
+        clause, preds, instantiate = _rule({}, model, rule)
+        for body in preds:
+            if body not in index:
+                index[body] = {}
+        rules[rule] = found = (clause, preds, tuple(index[body] for body in preds),
+                               tuple(relation(body).facts for body in preds), instantiate)
+        return found
+
+    prov = relation(pred).facts[args]
+    if type(prov) is Derived:
+        prov = provenance(pred, args)
+    if prov is None:
+        return [(pred, args, None, (), None)]
+    index.setdefault(pred, {})
+    # The fact being built: pred(args), derived as prov records by rule; premise k of prov (its
+    # body atom k - 1) is the next to look up, and ids holds the node ids of those before it.
+    rule = rules.get(prov[0]) or rule_of(prov[0])
+    k, end, ids = 1, len(prov), []
+    stack: list[tuple] = []
+    push, pop = stack.append, stack.pop
+    while True:
+        while k < end:
+            premise = prov[k]
+            known = rule[2][k - 1]
+            i = known.get(premise)
+            if i is None:
+                body = rule[1][k - 1]
+                sub = rule[3][k - 1][premise]
+                if sub is not None:  # a derived premise not built yet: build it first, then come back
+                    push((pred, args, prov, rule, k, ids))
+                    pred, args, prov = body, premise, provenance(body, premise) if type(sub) is Derived else sub
+                    rule = rules.get(prov[0]) or rule_of(prov[0])
+                    k, end, ids = 1, len(prov), []
+                    continue
+                i = known[premise] = len(rows)
+                append((body, premise, None, (), None))
+            ids.append(i)
+            k += 1
+        i = index[pred][args] = len(rows)
+        # No subst yet: in its place what rebuilds it and the checks, should the node's be read (`Node`).
+        append((pred, args, rule[0], tuple(ids), (rule[4], prov)))
+        if not stack:
+            return rows
+        pred, args, prov, rule, k, ids = pop()
+        end = len(prov)
+        ids.append(i)
+        k += 1
 
 
 def extract_into(model, pred: str, args: tuple, index: dict[tuple, int], nodes: list[Node],
@@ -190,8 +296,7 @@ def extract_into(model, pred: str, args: tuple, index: dict[tuple, int], nodes: 
                     # No lemma to keep: a step with no subst yet, and in place of its checks what
                     # rebuilds both, should the node's be read (`Node`).
                     clause, preds, instantiate = rules.get(prov[0]) or _rule(rules, model, prov[0])
-                    premises = prov[1:]
-                    step = prov, clause, tuple(zip(preds, premises)), None, (instantiate, premises)
+                    step = prov, clause, tuple(zip(preds, prov[1:])), None, (instantiate, prov)
                 if prov is None:
                     index[key] = len(nodes)
                     append(Node(key[0], key[1], None))
