@@ -95,7 +95,7 @@ def _extensions(proof) -> dict[str, list]:
     """The complete input extension of each predicate a used rule negates, and of its cone if derived."""
     program = proof.model.program
     derived = program.derived()
-    used = {id(node.clause): node.clause for node in proof.nodes}  # by identity: a clause hashes its syntax tree
+    used = {id(clause): clause for clause in proof.clauses()}  # by identity: a clause hashes its syntax tree
     used.pop(id(None), None)
     negated = {lit.atom.pred for clause in used.values() for lit in clause.body if isinstance(lit, n.Negation)}
     needed = set()
@@ -121,17 +121,17 @@ def proof_json(proof, program: bool = True) -> dict:
 def _proof_json(proof, with_program: bool = True) -> dict:
     program = proof.model.program
     nodes, axioms = [], {}
-    for i, node in enumerate(proof.nodes):
-        fact = {"pred": node.pred, "args": list(node.args)}
-        if node.clause is None:
+    for i, (pred, args, clause, premises, subst, checks) in enumerate(proof.instances()):
+        fact = {"pred": pred, "args": list(args)}
+        if clause is None:
             nodes.append({"id": i, "fact": fact, "axiom": True})
-            axioms[(node.pred, node.args)] = fact
+            axioms[(pred, args)] = fact
         else:
-            subst, checks = node.subst, node.checks
-            _carried(node, subst, checks)
+            subst = dict(subst)
+            _carried(args, clause, subst.values(), checks)
             nodes.append({
-                "id": i, "fact": fact, "rule": node.clause.id, "subst": dict(subst),
-                "premises": list(node.premises),
+                "id": i, "fact": fact, "rule": clause.id, "subst": subst,
+                "premises": list(premises),
                 "checks": [{"op": op, "left": left, "right": right} for op, left, right in checks],
             })
     head = {"format": FORMAT, "version": VERSION, "goal": fact_json(proof.goal.pred, proof.goal.args)}
@@ -215,11 +215,13 @@ def _copied(data):
 _BELOW_LIMIT = -INT_LIMIT  # negated once: it has thousands of digits, and every value of every step is compared
 
 
-def _carried(node, subst: tuple, checks: tuple) -> None:
+def _carried(args: tuple, clause: Clause, bound, checks: tuple) -> None:
     """Refuse a step whose values a proof cannot carry: evaluation stops integers that outgrow the
     format as they are derived (crl/engine/evaluate.py), but a rule's intermediate values, such as Y in
-    `m(Z) :- n(X), Y = X * X, Z = Y mod 7.`, are only met here."""
-    values = [*node.args, *[value for _, value in subst], *[value for _, left, right in checks for value in (left, right)]]
+    `m(Z) :- n(X), Y = X * X, Z = Y mod 7.`, are only met here. `bound`: the values of its substitution."""
+    values = [*args, *bound]
+    for _, left, right in checks:
+        values += left, right
     try:
         if not values or _BELOW_LIMIT < min(values) and max(values) < INT_LIMIT:
             return  # the common case, all integers in range, compared in C
@@ -227,7 +229,6 @@ def _carried(node, subst: tuple, checks: tuple) -> None:
         pass
     for value in values:
         if type(value) is int and not _BELOW_LIMIT < value < INT_LIMIT:
-            clause = node.clause
             raise EvaluationError(f"a step of the proof by the rule {clause.text or clause} holds an integer of more "
                                   f"than {MAX_DIGITS} digits, more than a proof can carry", clause.span,
                                   code="integer_too_large",

@@ -132,6 +132,26 @@ class Proof:
     def height(self) -> int:
         return self.heights()[-1]
 
+    def instances(self):
+        """`(pred, args, clause, premises, subst, checks)` per node, in order: what writing a proof out reads.
+        From rows, each step's subst and checks are rebuilt as it is read, and no node is made."""
+        if self._nodes is not None:
+            for node in self._nodes:
+                yield node.pred, node.args, node.clause, node.premises, node.subst, node.checks
+            return
+        for pred, args, clause, premises, rebuild in self._rows:
+            if clause is None:
+                yield pred, args, None, (), (), ()
+            else:
+                subst, checks = rebuild[0](rebuild[1][1:])
+                yield pred, args, clause, premises, subst, checks
+
+    def clauses(self):
+        """The clause of each node (None for an axiom), in order."""
+        if self._nodes is not None:
+            return [node.clause for node in self._nodes]
+        return [row[2] for row in self._rows]
+
     def __len__(self) -> int:
         return len(self._nodes if self._nodes is not None else self._rows)
 
