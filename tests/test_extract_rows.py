@@ -71,6 +71,8 @@ def test_a_plan_read_off_rows_is_the_plan_read_off_the_general_walk(map_text):
         assert (fast.moves, fast.path, fast.keys, fast.steps) == (slow.moves, slow.path, slow.keys, slow.steps)
         assert [str(step) for step in fast.steps] == [str(step) for step in slow.steps]
         assert plan_module.describe(fast) == plan_module.describe(slow)
+        text = plan_module.describe(fast, show_map=False).split("\n")
+        assert text[2:2 + len(fast.steps)] == [str(step) for step in fast.steps]
         _same_proof(rows, general)
         assert plan_module.to_json(fast) == plan_module.to_json(slow)
         assert crl.check(rows.to_json()).valid

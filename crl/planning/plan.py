@@ -195,15 +195,15 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), throu
         keys.append(letter)
     steps: list[Step] = []
     moves: list[str] = []
-    rules: dict[int, str] = {}  # id(clause) -> how a step names it: a few rules serve thousands of steps
+    named, rule = (), ""  # the clause the last step was by, and how a step names it: a few rules serve thousands of steps
     doors, goals, last = world.doors, world.goals, len(chain) - 1
     add_step, add_move = steps.append, moves.append
-    for number, (i, prev, here, mask) in enumerate(zip(chain[1:], path, path[1:], masks[1:]), start=1):
+    for number, (i, prev, here, before, mask) in enumerate(zip(chain[1:], path, path[1:], masks, masks[1:]), start=1):
         move = DIRECTIONS.get((here[0] - prev[0], here[1] - prev[1]))
         if move is None:
             raise WorldError(f"the dynamics derived a jump from {prev} to {here}; plans move one cell at a time")
         clause = rows[i][2]
-        gained = mask & ~masks[number - 1]
+        gained = mask & ~before
         new: tuple[str, ...] = ()
         if gained:
             new = tuple(sorted(letters[b] for b in letters if gained & b))
@@ -220,9 +220,8 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), throu
             reason = "reaches the goal"
         else:
             reason = "floor"
-        rule = rules.get(id(clause))
-        if rule is None:
-            rule = rules[id(clause)] = f"{clause.text.strip()} ({clause.where})" if clause else "axiom"
+        if clause is not named:
+            named, rule = clause, f"{clause.text.strip()} ({clause.where})" if clause else "axiom"
         add_step(Step(number, move, here, reason, i, rule, new))
         add_move(move)
     return Plan(world, True, moves=moves, path=path, keys=keys, steps=steps, proof=proof)
@@ -260,7 +259,8 @@ def describe(result: Plan, *, show_map: bool = True) -> str:
     if not result.solvable:
         return drawn + "\n" + result.explanation + "\n"
     lines = [drawn, ""]
-    lines += map(str, result.steps)
+    # Each step as `str(step)` reads it, written out here: a plan has thousands of steps.
+    lines += [f"{s.number}. {s.move} to ({s.to[0]},{s.to[1]}): {s.reason}" for s in result.steps]
     invalid = result.invalid_actions
     keys = ", ".join(result.keys) if result.keys else "none"
     proof = result.proof
