@@ -38,7 +38,8 @@ def _same_proof(rows, general) -> None:
     # What reading a proof's shape needs, before any node is made.
     assert len(rows) == len(general) and rows.steps == general.steps and rows.axioms == general.axioms
     assert rows.heights() == general.heights()
-    assert (rows.goal.pred, rows.goal.args, rows.goal.premises) == (general.goal.pred, general.goal.args, general.goal.premises)
+    goals = rows.goal, general.goal
+    assert len({(goal.pred, goal.args, goal.premises) for goal in goals}) == 1
     assert [row[:4] for row in rows.rows] == general.rows
     assert rows._nodes is None
     assert _values(rows) == _values(general)

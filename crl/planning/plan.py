@@ -195,7 +195,8 @@ def read_plan(world: World, proof: Proof, state_args: slice = slice(0, 3), throu
         keys.append(letter)
     steps: list[Step] = []
     moves: list[str] = []
-    named, rule = (), ""  # the clause the last step was by, and how a step names it: a few rules serve thousands of steps
+    # The clause the last step was by, and how a step names it: a few rules serve thousands of steps.
+    named, rule = (), ""
     doors, goals, last = world.doors, world.goals, len(chain) - 1
     add_step, add_move = steps.append, moves.append
     for number, (i, prev, here, before, mask) in enumerate(zip(chain[1:], path, path[1:], masks, masks[1:]), start=1):

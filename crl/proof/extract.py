@@ -2,8 +2,10 @@
 
 Owns: `Proof` (nodes in topological order, premises by earlier index) and `extract`, which
 walks the recorded provenance iteratively, so its cost is linear in the proof's size and no
-Python recursion depends on the proof's depth. Also rebuilds each step's substitution and
-builtin checks from the rule and its premises, which is why the engine stores neither.
+Python recursion depends on the proof's depth; without lemmas, from a plain model, it walks
+the provenance as rows (`_rows`), from which the nodes are made only when first read. Also
+rebuilds each step's substitution and builtin checks from the rule and its premises, which is
+why the engine stores neither.
 
 Owns two caches of that work, neither stored on the model or the clauses it describes:
 - `Lemmas`, the steps built so far, by fact. Its owner is whoever extracts several proofs and
@@ -34,8 +36,8 @@ class Node:
     A plain class with slots rather than a dataclass: proofs have hundreds of thousands of
     nodes, and this is built once per node. Treat it as immutable. `subst` and `checks` are
     given, or rebuilt when first read (`rebuild`: the rule's compiled `instantiate` and the
-    fact's provenance, its rule id and premises' arguments): a plan's proof is counted and followed, and its substitutions are
-    only read when it is written out.
+    fact's provenance, its rule id and its premises' arguments): a plan's proof is counted and
+    followed, and its substitutions are only read when it is written out.
     """
 
     __slots__ = ("pred", "args", "clause", "premises", "_subst", "_checks", "_rebuild")
@@ -93,7 +95,8 @@ class Proof:
     @property
     def nodes(self) -> list[Node]:
         if self._nodes is None:
-            self._nodes = [Node(pred, args, None) if clause is None else Node(pred, args, clause, premises, (), (), rebuild)
+            self._nodes = [Node(pred, args, None) if clause is None else
+                           Node(pred, args, clause, premises, (), (), rebuild)
                            for pred, args, clause, premises, rebuild in self._rows]
         return self._nodes
 
@@ -208,7 +211,7 @@ def _rows(model, pred: str, args: tuple) -> list[tuple]:
     """
     relation, provenance = model.relation, model.provenance
     index: dict[str, dict[tuple, int]] = {}    # predicate -> its facts' node ids
-    rules: dict[int, tuple] = {}                # rule id -> (clause, body predicates, their index and facts, instantiate)
+    rules: dict[int, tuple] = {}    # rule id -> (clause, body predicates, their index and facts, instantiate)
     rows: list[tuple] = []
     append = rows.append
 
