@@ -20,7 +20,7 @@ from itertools import compress, repeat
 
 from crl import collector
 from crl.errors import Span, WorldError
-from crl.grid.world import Cell, World
+from crl.grid.world import Cell, Walls, World
 
 CHARACTERS = {"#": "wall", ".": "floor", "S": "start", "G": "goal"}
 """Characters with a fixed meaning besides the letters (keys a-z, doors A-Z) and the agent digits 1-9."""
@@ -109,7 +109,6 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None,
     rows = lines[first:last]
     width = max(len(row) for row in rows)
     height = len(rows)
-    walls: list[Cell] = []
     goals: list[Cell] = []
     keys: dict[Cell, str] = {}
     doors: dict[Cell, str] = {}
@@ -125,9 +124,6 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None,
             row_spans.append(Span(source, line, col, line, col + len(row)))
             if bad := meaningful.search(row):
                 _raise_meaningless(bad.group(), cell_span(i, bad.start()))
-            if "#" in row:
-                walls.extend(zip(_positions(row, _WALL), repeat(y)))
-            walls.extend((x, y) for x in range(len(row), width))
             for found in special.finditer(row):
                 c, x = found.group(), found.start()
                 cell = (x, y)
@@ -153,6 +149,8 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None,
                     keys[cell] = value
                 else:
                     doors[cell] = value
+    drawing = tuple(row.ljust(width, "#") for row in rows)
+    walls = Walls(drawing)
     for number, cell, span in starts:
         _add_start(agents, number, cell, span, walls, keys, doors, width, height, spans)
     if agents and start is not None:
@@ -163,13 +161,12 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None,
     if start is None:
         raise WorldError("the map has no start `S`", origin,
                          hint="put one `S` where the agent starts")
-    drawing = tuple(row.ljust(width, "#") for row in rows)
-    return World(width=width, height=height, walls=frozenset(walls), start=start,
+    return World(width=width, height=height, walls=walls, start=start,
                  goals=frozenset(goals), keys=keys, doors=doors, legend=cells_legend,
                  symbols=legend, spans=spans, rows=tuple(row_spans), drawing=drawing, agents=agents)
 
 
-def _add_start(agents: dict[int, Cell], number: int, cell: Cell, span: Span | None, walls: list[Cell],
+def _add_start(agents: dict[int, Cell], number: int, cell: Cell, span: Span | None, walls: Walls,
                keys: dict[Cell, str], doors: dict[Cell, str], width: int, height: int,
                spans: dict[Cell, Span]) -> None:
     """Agent `number` starts on `cell`, as a `start_of` fact says: a floor cell nobody else starts on."""
@@ -361,6 +358,7 @@ def redraw(world: World, cells: dict[Cell, str]) -> World:
     legend = dict(world.symbols)
     rows = {y: list(world.drawing[y]) for _, y in cells if 0 <= y < world.height}  # only the rows redrawn
     walls, goals = world.walls, set(world.goals)  # the walls are copied only when they change
+    drawn = isinstance(walls, Walls)  # walls read from the drawing are read from the new one
     keys, doors, cells_legend, spans = dict(world.keys), dict(world.doors), dict(world.legend), dict(world.spans)
     start: Cell | None = world.start
     for (x, y), char in cells.items():
@@ -374,15 +372,16 @@ def redraw(world: World, cells: dict[Cell, str]) -> World:
         old = rows[y][x]
         if old == "S" and char != "S":
             start = None
-        if cell in walls:
+        if not drawn and cell in walls:
             walls = walls if isinstance(walls, set) else set(walls)
             walls.discard(cell)
         goals.discard(cell), keys.pop(cell, None), doors.pop(cell, None)
         cells_legend.pop(cell, None), spans.pop(cell, None)
         rows[y][x] = char
         if kind == "wall":
-            walls = walls if isinstance(walls, set) else set(walls)
-            walls.add(cell)
+            if not drawn:
+                walls = walls if isinstance(walls, set) else set(walls)
+                walls.add(cell)
             continue
         if kind == "floor":
             continue
@@ -407,9 +406,10 @@ def redraw(world: World, cells: dict[Cell, str]) -> World:
     drawing = list(world.drawing)
     for y in {y for _, y in cells}:
         drawing[y] = "".join(rows[y])
-    return dataclasses.replace(world, walls=frozenset(walls), start=start, goals=frozenset(goals), keys=keys,
-                               doors=doors, legend=cells_legend, spans=spans, drawing=tuple(drawing),
-                               blocked=frozenset(), forbidden=frozenset())
+    drawing = tuple(drawing)
+    return dataclasses.replace(world, walls=Walls(drawing) if drawn else frozenset(walls), start=start,
+                               goals=frozenset(goals), keys=keys, doors=doors, legend=cells_legend, spans=spans,
+                               drawing=drawing, blocked=frozenset(), forbidden=frozenset())
 
 
 def cell_facts(world: World, cells: Iterable[Cell], preds: Iterable[str]) -> set[tuple[str, tuple]]:

@@ -14,7 +14,7 @@ never name a wall, and `start` is never a wall, key or door.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping, Set
 
 from crl.errors import Span
 
@@ -27,6 +27,54 @@ DIRECTIONS: dict[tuple[int, int], str] = {delta: move for move, delta in MOVES.i
 """The move of each (dx, dy): `MOVES` read backwards."""
 
 
+class Walls(Set):
+    """The wall cells of a map, read from its drawing (the `#` characters): a set of cells that
+    is never built. A decoded world's walls are most of its cells, and a plan asks only about
+    the few its replay steps onto; building them as tuples was a third of loading a maze.
+
+    It is a read-only set like `frozenset`, and equal to the frozenset of the same cells;
+    operators with other sets give a frozenset.
+
+    >>> walls = Walls(("#S.", "##G"))
+    >>> (0, 1) in walls, (2, 1) in walls, len(walls), walls == {(0, 0), (0, 1), (1, 1)}
+    (True, False, 3, True)
+    >>> sorted(walls | {(2, 2)})
+    [(0, 0), (0, 1), (1, 1), (2, 2)]
+    """
+
+    __slots__ = ("drawing", "_size")
+
+    def __init__(self, drawing: tuple[str, ...]):
+        self.drawing = drawing
+        self._size: int | None = None
+
+    @classmethod
+    def _from_iterable(cls, cells) -> frozenset[Cell]:
+        return frozenset(cells)
+
+    def __contains__(self, cell) -> bool:
+        try:
+            x, y = cell
+            return 0 <= y < len(self.drawing) and 0 <= x < len(self.drawing[y]) and self.drawing[y][x] == "#"
+        except (TypeError, ValueError):  # not a pair of integers: not a cell
+            return False
+
+    def __iter__(self) -> Iterator[Cell]:
+        for y, row in enumerate(self.drawing):
+            yield from ((x, y) for x, c in enumerate(row) if c == "#")
+
+    def __len__(self) -> int:
+        if self._size is None:
+            self._size = sum(row.count("#") for row in self.drawing)
+        return self._size
+
+    def __hash__(self) -> int:
+        return hash(frozenset(self))  # as the equal frozenset's
+
+    def __repr__(self) -> str:
+        return f"Walls({len(self)} cells)"
+
+
 @dataclass(frozen=True, eq=False)
 class World:
     """A gridworld map.
@@ -37,6 +85,7 @@ class World:
     `blocked` and `forbidden` are what a world's own rules add (`blocked(X, Y)` cells and
     `no_move(X, Y, Dir)` moves); the decoder leaves them empty and whoever evaluates the
     rules fills them in with `dataclasses.replace`.
+    `walls` is a set of cells: a frozenset, or for a decoded map its `Walls`, read from `drawing`.
     `spans` holds the span of every start, goal, key, door and legend cell; `rows` holds
     the span of each map line, used for the facts of ordinary cells. `drawing` is the map
     as text, one string of `width` characters per row; it is drawn from the other fields
@@ -50,7 +99,7 @@ class World:
 
     width: int
     height: int
-    walls: frozenset[Cell]
+    walls: frozenset[Cell] | Walls
     start: Cell
     goals: frozenset[Cell]
     keys: Mapping[Cell, str] = field(default_factory=dict)
