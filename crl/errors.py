@@ -1,7 +1,8 @@
 """Errors every stage of crl raises, and the source spans they point at.
 
 Owns: `Source` (a named text), `Span` (a region of one source), `CrlError` and its
-subclasses, each with a stable `code` that tests and tools may match on.
+subclasses, each with a stable `code` that tests and tools may match on; and `frozen`, the
+frozen dataclass written once that they, the syntax nodes and the program's records are.
 Does not own: deciding what is an error; each stage raises its own.
 
 Invariant: an error's `str()` is the whole message a user sees:
@@ -12,15 +13,71 @@ bad input, 3 for `InternalError`); no traceback reaches a user.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import FrozenInstanceError, dataclass, fields
+from operator import attrgetter
+
+_set = object.__setattr__
 
 
-@dataclass(frozen=True, eq=False)
-class Source:
+class Frozen:
+    """What `@dataclass(frozen=True)` gives a class, written once for every frozen class of crl.
+
+    Why: Python 3.11's dataclasses compile six functions for each frozen class at import
+    (~1.5 ms a class, and crl has some thirty). A class made with `frozen` still is a dataclass
+    (`fields`, `replace` and `__match_args__` work as before) with its own `__init__` (which sets
+    its fields with `object.__setattr__`); equality, hash, repr and the refusal to change a field
+    behave exactly as the frozen dataclass's (tests/test_syntax_nodes.py).
+    """
+
+    __slots__ = ()
+    _compared = _shown = ()  # set by `frozen`: the tuple of an instance's fields that compare; the fields repr shows
+
+    def __eq__(self, other):
+        if other.__class__ is self.__class__:
+            compared = self._compared
+            return compared(self) == compared(other)
+        return NotImplemented
+
+    def __hash__(self):
+        return hash(self._compared(self))
+
+    def __repr__(self):
+        return self.__class__.__qualname__ + f"({', '.join(f'{name}={getattr(self, name)!r}' for name in self._shown)})"
+
+    def __setattr__(self, name, value):
+        raise FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    def __delattr__(self, name):
+        raise FrozenInstanceError(f"cannot delete field {name!r}")
+
+
+def frozen(cls: type) -> type:
+    """Make `cls`, a subclass of `Frozen` with its own `__init__`, a frozen dataclass without compiling code.
+
+    A class that defines `__eq__` itself keeps it, and `__hash__` with it (`Source`: equal only to itself).
+    """
+    cls.__init__.__annotations__["return"] = None  # as a dataclass's: its signature, and so its __doc__, match
+    cls = dataclass(init=False, repr=False, eq=False)(cls)
+    compared = [f.name for f in fields(cls) if f.compare]
+    get = attrgetter(*compared)
+    cls._compared = staticmethod((lambda obj: (get(obj),)) if len(compared) == 1 else get)
+    cls._shown = tuple(f.name for f in fields(cls) if f.repr)
+    return cls
+
+
+@frozen
+class Source(Frozen):
     """A named text: a file's path and contents, or an inline string."""
 
     name: str
     text: str
+
+    def __init__(self, name: str, text: str):
+        _set(self, "name", name)
+        _set(self, "text", text)
+
+    __eq__ = object.__eq__  # a source is equal only to itself, as an `eq=False` dataclass
+    __hash__ = object.__hash__
 
     def __repr__(self) -> str:
         return f"Source({self.name!r})"
@@ -32,8 +89,8 @@ class Source:
         return lines[number - 1].removesuffix("\r") if 0 < number <= len(lines) else ""
 
 
-@dataclass(frozen=True)
-class Span:
+@frozen
+class Span(Frozen):
     """A region of a source, 1-based lines and columns; `end` is exclusive."""
 
     source: Source
@@ -41,6 +98,13 @@ class Span:
     col: int
     end_line: int
     end_col: int
+
+    def __init__(self, source: Source, line: int, col: int, end_line: int, end_col: int):
+        _set(self, "source", source)
+        _set(self, "line", line)
+        _set(self, "col", col)
+        _set(self, "end_line", end_line)
+        _set(self, "end_col", end_col)
 
     @property
     def file(self) -> str:

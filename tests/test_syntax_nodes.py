@@ -1,7 +1,8 @@
 """The syntax nodes behave as the frozen dataclasses they were, without compiling code at import.
 
-crl/syntax/nodes.py writes the methods `@dataclass(frozen=True)` would compile (six a class, ~25 ms
-of every run's start on Python 3.11) once, in `_Node`. Each class is compared here with a reference
+crl/errors.py writes the methods `@dataclass(frozen=True)` would compile (six a class, ~25 ms
+of every run's start on Python 3.11 for the sixteen nodes) once, in `Frozen`; the nodes, `Source`,
+`Span` and the program's records (clauses, strata) are made with it. Each class is compared here with a reference
 `dataclasses.make_dataclass(..., frozen=True)` of the same fields: equality, hash, repr, signature,
 docstring, match arguments, `replace`, copying and the refusal to assign or delete a field.
 """
@@ -13,14 +14,17 @@ import dataclasses
 import inspect
 import itertools
 import pickle
+import sys
 
 import pytest
 
+from crl import errors
 from crl.errors import Source, Span
+from crl.program import clauses, program, strata
 from crl.syntax import nodes as n
 
-CLASSES = [value for value in vars(n).values()
-           if isinstance(value, type) and dataclasses.is_dataclass(value) and value.__module__ == n.__name__]
+CLASSES = [value for module in (n, errors, clauses, strata, program) for value in vars(module).values()
+           if isinstance(value, type) and dataclasses.is_dataclass(value) and value.__module__ == module.__name__]
 SPAN = Span(Source("t.crl", "p."), 1, 1, 1, 3)
 
 
@@ -28,7 +32,7 @@ def reference(cls: type) -> type:
     specs = [(f.name, f.type, dataclasses.field(default=f.default, compare=f.compare, repr=f.repr))
              if f.default is not dataclasses.MISSING else (f.name, f.type, dataclasses.field(compare=f.compare))
              for f in dataclasses.fields(cls)]
-    return dataclasses.make_dataclass(cls.__name__, specs, frozen=True)
+    return dataclasses.make_dataclass(cls.__name__, specs, frozen=True, eq=cls.__eq__ is not object.__eq__)
 
 
 def samples(cls: type) -> list[tuple]:
@@ -38,7 +42,9 @@ def samples(cls: type) -> list[tuple]:
 
 
 def test_every_node_class_is_checked():
-    assert {c.__name__ for c in CLASSES} >= {"Var", "Const", "Binary", "Atom", "Rule", "GridBlock", "Module"}
+    assert {c.__name__ for c in CLASSES} >= {"Var", "Const", "Binary", "Atom", "Rule", "GridBlock", "Module",
+                                             "Source", "Span", "Clause", "ProgramWarning", "Layer", "Edge", "Strata",
+                                             "Written"}
 
 
 @pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)
@@ -52,8 +58,9 @@ def test_a_node_class_behaves_as_its_frozen_dataclass(cls):
     for (a, ra), (b, rb) in itertools.product(nodes, repeat=2):
         assert (a == b) == (ra == rb) and (a != b) == (ra != rb)
     for node, ref_node in nodes:
-        assert hash(node) == hash(ref_node)
-        assert repr(node) == repr(ref_node)
+        assert hash(node) == (object.__hash__(node) if cls.__eq__ is object.__eq__ else hash(ref_node))
+        if "__repr__" not in vars(cls):  # (a Source shows its name only)
+            assert repr(node) == repr(ref_node)
         assert node.__eq__(object()) is NotImplemented and ref_node.__eq__(object()) is NotImplemented
         for name in [f.name for f in dataclasses.fields(cls)] + ["other"]:
             for change in (lambda obj: setattr(obj, name, 1), lambda obj: delattr(obj, name)):
@@ -73,5 +80,7 @@ def test_a_node_class_behaves_as_its_frozen_dataclass(cls):
 
 @pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)
 def test_a_node_class_s_methods_are_written_not_compiled_at_import(cls):
-    for method in ("__init__", "__eq__", "__hash__", "__repr__", "__setattr__"):
-        assert getattr(cls, method).__code__.co_filename == n.__file__, method
+    assert cls.__init__.__code__.co_filename == sys.modules[cls.__module__].__file__
+    for method in ("__eq__", "__hash__", "__repr__", "__setattr__"):
+        method = getattr(cls, method)
+        assert cls is Source or method.__code__.co_filename == errors.__file__, method

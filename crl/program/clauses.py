@@ -13,16 +13,19 @@ atom and nowhere else (a renamed `_`, or a named one), which is existential ther
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import field
 from functools import cached_property
 
-from crl.errors import EvaluationError, ProgramError, Span
+from crl.errors import EvaluationError, Frozen, ProgramError, Span, frozen
 from crl.program import arith
 from crl.syntax import nodes as n
 
 
-@dataclass(frozen=True)
-class Clause:
+_set = object.__setattr__
+
+
+@frozen
+class Clause(Frozen):
     """A lowered rule: `head :- body.` with its number in the program and where it was written."""
 
     id: int
@@ -30,6 +33,14 @@ class Clause:
     body: tuple[n.Literal, ...]
     span: Span | None = field(default=None, compare=False)
     text: str = field(default="", compare=False)
+
+    def __init__(self, id: int, head: n.Atom, body: tuple[n.Literal, ...], span: Span | None = None,
+                 text: str = ""):
+        _set(self, "id", id)
+        _set(self, "head", head)
+        _set(self, "body", body)
+        _set(self, "span", span)
+        _set(self, "text", text)
 
     @property
     def positives(self) -> tuple[n.Atom, ...]:
@@ -205,14 +216,20 @@ def check_safety(clause: Clause) -> None:
                                if not anonymous else "'_' matches anything only in a body atom; name the variable")
 
 
-@dataclass(frozen=True)
-class ProgramWarning:
+@frozen
+class ProgramWarning(Frozen):
     """Something a program means that its author may not have meant; `code` is stable, as for errors."""
 
     code: str
     message: str
     span: Span | None
     hint: str = ""
+
+    def __init__(self, code: str, message: str, span: Span | None, hint: str = ""):
+        _set(self, "code", code)
+        _set(self, "message", message)
+        _set(self, "span", span)
+        _set(self, "hint", hint)
 
     def __str__(self) -> str:
         where = f"{self.span}: " if self.span is not None else ""

@@ -14,11 +14,11 @@ from __future__ import annotations
 import copy
 import functools
 import sys
-from dataclasses import dataclass, field
+from dataclasses import field
 from functools import cached_property
 from pathlib import Path
 
-from crl.errors import ProgramError, Source, Span, UsageError, WorldError
+from crl.errors import Frozen, ProgramError, Source, Span, UsageError, WorldError, frozen
 from crl.program import arith
 from crl.program.arith import INT_LIMIT, MAX_DEPTH, MAX_DIGITS
 from crl.program.clauses import Clause, ProgramWarning, existential_warnings, fold_fact, lower_rule
@@ -166,14 +166,19 @@ def value_problem(value) -> str:
     return f"is {value!r}, neither a symbol (str) nor an integer (int)"
 
 
-@dataclass(frozen=True)
-class Written:
+@frozen
+class Written(Frozen):
     """The facts a program's text writes of one predicate, folded: what `Program.items` keeps of them.
     `span` is the first fact's head. `build` reads it as it reads those facts."""
 
     pred: str
     rows: frozenset
     span: Span | None = field(default=None, compare=False)
+
+    def __init__(self, pred: str, rows: frozenset, span: Span | None = None):
+        object.__setattr__(self, "pred", pred)
+        object.__setattr__(self, "rows", rows)
+        object.__setattr__(self, "span", span)
 
 
 def build(items: list[n.Item], source: str = "inline") -> Program:

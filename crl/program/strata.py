@@ -16,26 +16,43 @@ costs 0.3-0.45 s per process on this machine, more than evaluating a 500,000-fac
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
-
-from crl.errors import ProgramError
+from crl.errors import Frozen, ProgramError, frozen
 from crl.program.clauses import Clause
 from crl.syntax import nodes as n
 
 
-@dataclass(frozen=True)
-class Layer:
+_set = object.__setattr__
+
+
+@frozen
+class Layer(Frozen):
+    """Predicates evaluated together in one semi-naive fixpoint, with their rules."""
+
     index: int
     predicates: frozenset[str]   # derived predicates defined in this layer
     rules: tuple[Clause, ...]
     sccs: tuple[frozenset[str], ...]  # the SCCs of this layer's predicates, in dependency order
 
+    def __init__(self, index: int, predicates: frozenset[str], rules: tuple[Clause, ...],
+                 sccs: tuple[frozenset[str], ...]):
+        _set(self, "index", index)
+        _set(self, "predicates", predicates)
+        _set(self, "rules", rules)
+        _set(self, "sccs", sccs)
 
-@dataclass(frozen=True)
-class Edge:
+
+@frozen
+class Edge(Frozen):
+    """Why a head predicate depends on a body predicate: the rule and its literal (negated or not)."""
+
     negative: bool
     clause: Clause
     literal: n.Literal
+
+    def __init__(self, negative: bool, clause: Clause, literal: n.Literal):
+        _set(self, "negative", negative)
+        _set(self, "clause", clause)
+        _set(self, "literal", literal)
 
 
 class Graph:
@@ -139,10 +156,16 @@ class Graph:
         return out
 
 
-@dataclass(frozen=True)
-class Strata:
+@frozen
+class Strata(Frozen):
+    """A program's layers, in evaluation order, and the dependency graph they were cut from."""
+
     layers: tuple[Layer, ...]
     graph: Graph
+
+    def __init__(self, layers: tuple[Layer, ...], graph: Graph):
+        _set(self, "layers", layers)
+        _set(self, "graph", graph)
 
     def layer_of(self, pred: str) -> int:
         for layer in self.layers:

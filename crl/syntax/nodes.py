@@ -12,10 +12,9 @@ which lowers rules but keeps these node types.
 from __future__ import annotations
 
 import re
-from dataclasses import FrozenInstanceError, dataclass, field, fields
-from operator import attrgetter
+from dataclasses import field
 
-from crl.errors import Source, Span
+from crl.errors import Frozen, Source, Span, frozen
 
 Value = int | str
 
@@ -72,48 +71,7 @@ def format_fact(pred: str, args: tuple) -> str:
 
 
 _set = object.__setattr__
-
-
-class _Node:
-    """What `@dataclass(frozen=True)` gives a node, written once for all of them.
-
-    Why: Python 3.11's dataclasses compile six functions for each class, and the sixteen node
-    classes took ~25 ms of every run's start. Each node class still is a dataclass (`fields`,
-    `replace` and `__match_args__` work as before) with its own `__init__`; equality, hash, repr and
-    the refusal to change a field behave exactly as the frozen dataclass's (tests/test_syntax_nodes.py).
-    """
-
-    __slots__ = ()
-    _compared = _shown = ()  # set by `_node`: the tuple of a node's fields that compare; the fields repr shows
-
-    def __eq__(self, other):
-        if other.__class__ is self.__class__:
-            compared = self._compared
-            return compared(self) == compared(other)
-        return NotImplemented
-
-    def __hash__(self):
-        return hash(self._compared(self))
-
-    def __repr__(self):
-        return self.__class__.__qualname__ + f"({', '.join(f'{name}={getattr(self, name)!r}' for name in self._shown)})"
-
-    def __setattr__(self, name, value):
-        raise FrozenInstanceError(f"cannot assign to field {name!r}")
-
-    def __delattr__(self, name):
-        raise FrozenInstanceError(f"cannot delete field {name!r}")
-
-
-def _node(cls: type) -> type:
-    """Make `cls` a dataclass whose `__init__`, equality, hash and repr are its own and `_Node`'s."""
-    cls.__init__.__annotations__["return"] = None  # as a dataclass's: its signature, and so its __doc__, match
-    cls = dataclass(init=False, repr=False, eq=False)(cls)
-    compared = [f.name for f in fields(cls) if f.compare]
-    get = attrgetter(*compared)
-    cls._compared = staticmethod((lambda node: (get(node),)) if len(compared) == 1 else get)
-    cls._shown = tuple(f.name for f in fields(cls) if f.repr)
-    return cls
+_node, _Node = frozen, Frozen  # each node is a frozen dataclass written once (crl/errors.py)
 
 
 @_node
