@@ -285,13 +285,7 @@ def _engine_option(command) -> None:
                               "(auto); duckdb and auto need crl[duckdb] (docs/performance.md)")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="crl", description="A Datalog engine whose every answer comes with a "
-                                     "proof, and a planner built on it.", epilog=_exit_table(),
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--version", action="version", version=f"crl {api.__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-
+def _run_command(sub) -> None:
     run = sub.add_parser("run", help="evaluate programs and answer their ?- queries",
                          description="Evaluate .crl files together and print the answers to their ?- queries "
                                      "(or every derived relation when there are none).")
@@ -308,6 +302,8 @@ def build_parser() -> argparse.ArgumentParser:
     _engine_option(run)
     run.set_defaults(handler=cmd_run)
 
+
+def _show_command(sub) -> None:
     show = sub.add_parser("show", help="print what a stage made of a program",
                           description="Print one stage's output: ast (parsed items), clauses (after lowering), "
                                       "strata (evaluation layers), joins (the join order of every rule variant), "
@@ -319,6 +315,8 @@ def build_parser() -> argparse.ArgumentParser:
                       help="with strata: also say which engine each stratum gets and why")
     show.set_defaults(handler=cmd_show)
 
+
+def _prove_command(sub) -> None:
     prove = sub.add_parser("prove", help="prove a goal and print or save the proof",
                            description="Prove GOAL from the program. With variables in GOAL, proves the answer with "
                                        "the smallest proof (--all: every answer). Exit 1 if not derivable.")
@@ -340,6 +338,8 @@ def build_parser() -> argparse.ArgumentParser:
     _engine_option(prove)
     prove.set_defaults(handler=cmd_prove)
 
+
+def _check_command(sub) -> None:
     check = sub.add_parser("check", help="verify a proof file with the independent checker",
                            description="Verify proof.json (a proof, or a bundle of them) with crl's independent "
                                        "checker (standard library only, shares no code with the engine). Exit 0 "
@@ -351,6 +351,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "PRED.parquet")
     check.set_defaults(handler=cmd_check)
 
+
+def _plan_command(sub) -> None:
     plan = sub.add_parser("plan", help="the shortest plan of a gridworld, each step justified by its proof",
                           description="Plan in a world file (a grid block plus optional rules): the shortest "
                                       "sequence of moves to a goal, found by proving a plan_goal fact. Exit 1 "
@@ -378,6 +380,8 @@ def build_parser() -> argparse.ArgumentParser:
     _engine_option(plan)
     plan.set_defaults(handler=cmd_plan)
 
+
+def _learn_command(sub) -> None:
     learn = sub.add_parser("learn", help="learn a world with hidden dynamics by safe trial (docs/learning.md)",
                            description="Run episodes in a world whose doors, ? and ! cells are hidden from the "
                                        "agent: plan with what it knows, try what it does not, never risk a fatal "
@@ -389,6 +393,8 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("-o", "--output", metavar="proof.json", help="write the final plan's proof here")
     learn.set_defaults(handler=cmd_learn)
 
+
+def _export_command(sub) -> None:
     export = sub.add_parser("export", help="a proof file for another proof checker (Coq)",
                             description="Write proof.json as a Coq file: `coqc Proof.v` re-checks it with Coq's "
                                         "kernel, and its Print Assumptions lists what it assumes.")
@@ -397,6 +403,8 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("-o", "--output", metavar="Proof.v", help="write it here (default: stdout)")
     export.set_defaults(handler=cmd_export)
 
+
+def _compare_command(sub) -> None:
     compare = sub.add_parser("compare", help="the paper's experiment: the planner against Q-learning",
                              description="Run the constructive planner once and a tabular Q-learning agent over "
                                          "several seeds in the same simulator; print invalid actions, episodes "
@@ -416,6 +424,8 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--env-seed", type=int, default=0, metavar="N", help="the MiniGrid layout's seed (default 0)")
     compare.set_defaults(handler=cmd_compare)
 
+
+def _minigrid_command(sub) -> None:
     minigrid = sub.add_parser("minigrid", help="plan a MiniGrid env with its dynamics as rules; execute the plan",
                               description="Reset a MiniGrid env (crl[minigrid]) with a seed, plan its mission with "
                                           "MiniGrid's dynamics as crl rules, execute the plan in the env and print "
@@ -432,6 +442,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "breadth-first search over MiniGrid's own state (slow on large envs)")
     minigrid.set_defaults(handler=cmd_minigrid)
 
+
+def _explain_command(sub) -> None:
     explain = sub.add_parser("explain", help="the chain of subgoals a plan or a proof depends on",
                              description="For a world: the keys the shortest plan must hold before the doors it "
                                          "passes, in order, each with the proof lines that justify it. For a proof "
@@ -440,13 +452,36 @@ def build_parser() -> argparse.ArgumentParser:
     explain.add_argument("file", metavar="WORLD.crl|proof.json")
     explain.add_argument("--goal", metavar="ATOM", help="with a program that has no grid: the goal to explain")
     explain.set_defaults(handler=cmd_explain)
+
+
+_COMMANDS = {"run": _run_command, "show": _show_command, "prove": _prove_command, "check": _check_command,
+             "plan": _plan_command, "learn": _learn_command, "export": _export_command, "compare": _compare_command,
+             "minigrid": _minigrid_command, "explain": _explain_command}
+"""Each command and what adds its parser, in the order `crl --help` lists them."""
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command; with `command`, one of them, the parser of that command alone.
+
+    `main` parses a command line with the parser of its command: building all ten took a fifth of
+    `crl plan`'s start-up, and a command's parsing, help and errors need no other command's.
+    """
+    parser = _Parser(prog="crl", description="A Datalog engine whose every answer comes with a "
+                                     "proof, and a planner built on it.", epilog=_exit_table(),
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"crl {api.__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, add in _COMMANDS.items():
+        if command in (None, name):
+            add(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     # Results may hold integers of any size; inputs are bounded where they are read.
     sys.set_int_max_str_digits(0)
-    parser = build_parser()
+    words = sys.argv[1:] if argv is None else argv
+    parser = build_parser(words[0] if words and words[0] in _COMMANDS else None)
     try:
         args = parser.parse_args(argv)
         if not getattr(args, "handler", None):
