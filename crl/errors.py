@@ -100,11 +100,12 @@ class Span(Frozen):
     end_col: int
 
     def __init__(self, source: Source, line: int, col: int, end_line: int, end_col: int):
-        _set(self, "source", source)
-        _set(self, "line", line)
-        _set(self, "col", col)
-        _set(self, "end_line", end_line)
-        _set(self, "end_col", end_col)
+        own = self.__dict__  # (stored directly: twice as fast as `object.__setattr__`, and spans are many)
+        own["source"] = source
+        own["line"] = line
+        own["col"] = col
+        own["end_line"] = end_line
+        own["end_col"] = end_col
 
     @property
     def file(self) -> str:

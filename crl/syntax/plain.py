@@ -24,7 +24,7 @@ from crl.errors import Source, Span
 from crl.syntax import nodes as n
 
 _TOKEN = re.compile(r"(?P<ws>[ \t\f\r\n]+)|(?P<comment>%[^\n]*)|(?P<grid>grid[ \t]*\{[^}]*\})|(?P<var>[A-Z_][A-Za-z0-9_]*)"
-                    r"|(?P<name>[a-z][A-Za-z0-9_]*)|(?P<int>[0-9]+)|(?P<punct>:-|!=|<=|>=|[<>=.,()+*-])")
+                    r"|(?P<name>[a-z][A-Za-z0-9_]*)|(?P<int>[0-9]+)|(?P<punct>:-|!=|<=|>=|[<>=.,()+*-])|(?P<other>.)")
 _CMP = frozenset({"=", "!=", "<", "<=", ">", ">="})
 # Binary operators and how tight each binds, as in the grammar; all associate to the left.
 _BINARY = {op: tight for op, tight in n.PRECEDENCE.items() if op != "/"}  # `/` is not a token here: lark's
@@ -42,25 +42,30 @@ def _tokens(text: str):
     """(kind, text, offset, line, column, end line, end column) of each token, columns from 1 (the end's
     exclusive), as lark counts them; `_GiveUp` at a character it does not read. Lazily, so that a
     file of facts is given up at its first fact, not after reading it all."""
-    pos, line, line_start = 0, 1, 0
-    match = _TOKEN.match
-    while pos < len(text):
-        found = match(text, pos)
-        if found is None:
-            raise _GiveUp
+    line, line_start = 1, 0
+    reserved = n.RESERVED
+    for found in _TOKEN.finditer(text):
         kind, value = found.lastgroup, found.group()
-        newlines = value.count("\n") if kind in ("ws", "grid") else 0
-        if kind not in ("ws", "comment"):
-            if kind == "name" and value in n.RESERVED:
-                kind = "reserved"
-            col = pos - line_start + 1
-            # A map is the one token that may span lines; its end column counts from its last line.
-            end = (line + newlines, len(value) - value.rindex("\n")) if newlines else (line, col + len(value))
-            yield (kind if kind != "punct" else value, value, pos, line, col, *end)
-        if newlines:
+        if kind == "ws":
+            if "\n" in value:
+                line += value.count("\n")
+                line_start = found.start() + value.rindex("\n") + 1
+            continue
+        if kind == "comment":
+            continue
+        if kind == "other":
+            raise _GiveUp
+        if kind == "name" and value in reserved:
+            kind = "reserved"
+        pos = found.start()
+        col = pos - line_start + 1
+        if kind == "grid" and "\n" in value:  # a map is the one token that may span lines; its end column
+            newlines = value.count("\n")      # counts from its last line
+            yield kind, value, pos, line, col, line + newlines, len(value) - value.rindex("\n")
             line += newlines
             line_start = pos + value.rindex("\n") + 1
-        pos = found.end()
+        else:
+            yield (kind if kind != "punct" else value, value, pos, line, col, line, col + len(value))
 
 
 def parse_plain(text: str, source: Source) -> n.Module | None:
