@@ -122,6 +122,8 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None,
             i = first + y
             line, col = line_col(i)
             row_spans.append(Span(source, line, col, line, col + len(row)))
+            if not row.strip("#."):  # walls and floor only, as most rows of a maze are: nothing to record
+                continue
             if bad := meaningful.search(row):
                 _raise_meaningless(bad.group(), cell_span(i, bad.start()))
             for found in special.finditer(row):

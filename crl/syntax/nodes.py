@@ -34,13 +34,14 @@ def format_value(value: Value) -> str:
         return str(value)
     if _BARE_SYMBOL.match(value) and value not in RESERVED:
         return value
-    return '"' + _ESCAPED.sub(_escape, value) + '"'
+    return '"' + re.sub(_ESCAPED, _escape, value) + '"'
 
 
 # Characters written as escapes, so that printing a symbol never moves a terminal's cursor or
 # reorders what it shows: control characters (C0, DEL, C1), line and paragraph separators,
 # and bidirectional controls. `\u{HEX}` reads back as the same character.
-_ESCAPED = re.compile('[\\\\"\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u2028-\u202e\u2066-\u2069]')
+# (Compiled when first used, by re's cache: most runs print no symbol that needs quoting.)
+_ESCAPED = '[\\\\"\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u2028-\u202e\u2066-\u2069]'
 _ESCAPES = {"\\": "\\\\", '"': '\\"', "\n": "\\n", "\t": "\\t", "\r": "\\r"}
 
 
@@ -70,18 +71,21 @@ def format_fact(pred: str, args: tuple) -> str:
     return f"{pred}({','.join(format_value(a) for a in args)})"
 
 
-_set = object.__setattr__
-_node, _Node = frozen, Frozen  # each node is a frozen dataclass written once (crl/errors.py)
+_node, _Node = frozen, Frozen  # each node is a frozen dataclass written once (crl/errors.py); its `__init__`
+# stores the fields in its `__dict__`, twice as fast as `object.__setattr__` (a parse makes a node a token)
 
 
 @_node
 class Var(_Node):
+    """A variable, `X`; each `_` is a variable of its own once lowered (crl/program/clauses.py)."""
+
     name: str
     span: Span | None = field(default=None, compare=False)
 
     def __init__(self, name: str, span: Span | None = None):
-        _set(self, "name", name)
-        _set(self, "span", span)
+        own = self.__dict__
+        own["name"] = name
+        own["span"] = span
 
     def __str__(self) -> str:
         return self.name
@@ -89,12 +93,15 @@ class Var(_Node):
 
 @_node
 class Const(_Node):
+    """A constant: an `int`, or a `str` symbol (interned), whether written bare or quoted."""
+
     value: Value
     span: Span | None = field(default=None, compare=False)
 
     def __init__(self, value: Value, span: Span | None = None):
-        _set(self, "value", value)
-        _set(self, "span", span)
+        own = self.__dict__
+        own["value"] = value
+        own["span"] = span
 
     def __str__(self) -> str:
         return format_value(self.value)
@@ -109,16 +116,19 @@ PRECEDENCE = {"bor": 1, "bxor": 2, "band": 3, "bshl": 4, "bshr": 4, "+": 5, "-":
 
 @_node
 class Binary(_Node):
+    """`left op right`, `op` an operator of `PRECEDENCE`."""
+
     op: str
     left: Term
     right: Term
     span: Span | None = field(default=None, compare=False)
 
     def __init__(self, op: str, left: Term, right: Term, span: Span | None = None):
-        _set(self, "op", op)
-        _set(self, "left", left)
-        _set(self, "right", right)
-        _set(self, "span", span)
+        own = self.__dict__
+        own["op"] = op
+        own["left"] = left
+        own["right"] = right
+        own["span"] = span
 
     def __str__(self) -> str:
         mine = PRECEDENCE[self.op]
@@ -133,12 +143,15 @@ class Binary(_Node):
 
 @_node
 class Negate(_Node):
+    """`-operand`, unary minus."""
+
     operand: Term
     span: Span | None = field(default=None, compare=False)
 
     def __init__(self, operand: Term, span: Span | None = None):
-        _set(self, "operand", operand)
-        _set(self, "span", span)
+        own = self.__dict__
+        own["operand"] = operand
+        own["span"] = span
 
     def __str__(self) -> str:
         inner = str(self.operand)
@@ -150,14 +163,17 @@ Term = Var | Const | Binary | Negate
 
 @_node
 class Atom(_Node):
+    """`pred(args)`, a predicate applied to terms; a 0-ary atom has no arguments."""
+
     pred: str
     args: tuple[Term, ...]
     span: Span | None = field(default=None, compare=False)
 
     def __init__(self, pred: str, args: tuple[Term, ...], span: Span | None = None):
-        _set(self, "pred", pred)
-        _set(self, "args", args)
-        _set(self, "span", span)
+        own = self.__dict__
+        own["pred"] = pred
+        own["args"] = args
+        own["span"] = span
 
     @property
     def arity(self) -> int:
@@ -171,12 +187,15 @@ class Atom(_Node):
 
 @_node
 class Negation(_Node):
+    """`not atom`."""
+
     atom: Atom
     span: Span | None = field(default=None, compare=False)
 
     def __init__(self, atom: Atom, span: Span | None = None):
-        _set(self, "atom", atom)
-        _set(self, "span", span)
+        own = self.__dict__
+        own["atom"] = atom
+        own["span"] = span
 
     def __str__(self) -> str:
         return f"not {self.atom}"
@@ -184,16 +203,19 @@ class Negation(_Node):
 
 @_node
 class Comparison(_Node):
+    """`left op right`, `op` one of `=`, `!=`, `<`, `<=`, `>`, `>=`."""
+
     op: str
     left: Term
     right: Term
     span: Span | None = field(default=None, compare=False)
 
     def __init__(self, op: str, left: Term, right: Term, span: Span | None = None):
-        _set(self, "op", op)
-        _set(self, "left", left)
-        _set(self, "right", right)
-        _set(self, "span", span)
+        own = self.__dict__
+        own["op"] = op
+        own["left"] = left
+        own["right"] = right
+        own["span"] = span
 
     def __str__(self) -> str:
         return f"{self.left} {self.op} {self.right}"
@@ -212,10 +234,11 @@ class Rule(_Node):
     text: str = field(default="", compare=False)
 
     def __init__(self, head: Atom, body: tuple[Literal, ...], span: Span | None = None, text: str = ""):
-        _set(self, "head", head)
-        _set(self, "body", body)
-        _set(self, "span", span)
-        _set(self, "text", text)
+        own = self.__dict__
+        own["head"] = head
+        own["body"] = body
+        own["span"] = span
+        own["text"] = text
 
     def __str__(self) -> str:
         if not self.body:
@@ -232,9 +255,10 @@ class QueryItem(_Node):
     text: str = field(default="", compare=False)
 
     def __init__(self, body: tuple[Literal, ...], span: Span | None = None, text: str = ""):
-        _set(self, "body", body)
-        _set(self, "span", span)
-        _set(self, "text", text)
+        own = self.__dict__
+        own["body"] = body
+        own["span"] = span
+        own["text"] = text
 
     def __str__(self) -> str:
         return f"?- {', '.join(str(lit) for lit in self.body)}."
@@ -242,12 +266,15 @@ class QueryItem(_Node):
 
 @_node
 class Include(_Node):
+    """`#include "path"`: the items of another file, which crl/syntax/include.py reads."""
+
     path: str
     span: Span | None = field(default=None, compare=False)
 
     def __init__(self, path: str, span: Span | None = None):
-        _set(self, "path", path)
-        _set(self, "span", span)
+        own = self.__dict__
+        own["path"] = path
+        own["span"] = span
 
 
 @_node
@@ -260,9 +287,10 @@ class Input(_Node):
     span: Span | None = field(default=None, compare=False)
 
     def __init__(self, pred: str, path: str, span: Span | None = None):
-        _set(self, "pred", pred)
-        _set(self, "path", path)
-        _set(self, "span", span)
+        own = self.__dict__
+        own["pred"] = pred
+        own["path"] = path
+        own["span"] = span
 
     def __str__(self) -> str:
         quoted = format_value(self.path)
@@ -280,9 +308,10 @@ class GridBlock(_Node):
     span: Span | None = field(default=None, compare=False)
 
     def __init__(self, text: str, origin: Span, span: Span | None = None):
-        _set(self, "text", text)
-        _set(self, "origin", origin)
-        _set(self, "span", span)
+        own = self.__dict__
+        own["text"] = text
+        own["origin"] = origin
+        own["span"] = span
 
 
 def grid_block(token: str, source: Source, line: int, col: int, span: Span | None) -> GridBlock:
@@ -311,9 +340,10 @@ class Legend(_Node):
     span: Span | None = field(default=None, compare=False)
 
     def __init__(self, char: str, pred: str, span: Span | None = None):
-        _set(self, "char", char)
-        _set(self, "pred", pred)
-        _set(self, "span", span)
+        own = self.__dict__
+        own["char"] = char
+        own["pred"] = pred
+        own["span"] = span
 
 
 @_node
@@ -327,10 +357,11 @@ class LegendChoice(_Node):
     one_cell: bool = False
 
     def __init__(self, char: str, options: tuple[str, ...], span: Span | None = None, one_cell: bool = False):
-        _set(self, "char", char)
-        _set(self, "options", options)
-        _set(self, "span", span)
-        _set(self, "one_cell", one_cell)
+        own = self.__dict__
+        own["char"] = char
+        own["options"] = options
+        own["span"] = span
+        own["one_cell"] = one_cell
 
     def __str__(self) -> str:
         return f"legend {_quoted(self.char)} {'one_cell' if self.one_cell else 'one_of'}({', '.join(map(_quoted, self.options))})."
@@ -344,15 +375,16 @@ class OneOf(_Node):
     span: Span | None = field(default=None, compare=False)
 
     def __init__(self, alternatives: tuple[tuple[Rule, ...], ...], span: Span | None = None):
-        _set(self, "alternatives", alternatives)
-        _set(self, "span", span)
+        own = self.__dict__
+        own["alternatives"] = alternatives
+        own["span"] = span
 
     def __str__(self) -> str:
         return "one_of { " + "; ".join(", ".join(str(fact.head) for fact in alt) for alt in self.alternatives) + " }"
 
 
 def _quoted(char: str) -> str:
-    return '"' + _ESCAPED.sub(_escape, char) + '"'
+    return '"' + re.sub(_ESCAPED, _escape, char) + '"'
 
 
 Item = Rule | QueryItem | Include | Input | GridBlock | Legend | LegendChoice | OneOf
@@ -366,8 +398,9 @@ class Module(_Node):
     items: tuple[Item, ...]
 
     def __init__(self, source_name: str, items: tuple[Item, ...]):
-        _set(self, "source_name", source_name)
-        _set(self, "items", items)
+        own = self.__dict__
+        own["source_name"] = source_name
+        own["items"] = items
 
 
 def variables(term_or_literal) -> list[str]:

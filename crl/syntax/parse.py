@@ -11,7 +11,6 @@ rule without a method fails loudly instead of leaking a lark Tree.
 from __future__ import annotations
 
 import gc
-import heapq
 import os
 import re
 import stat
@@ -28,7 +27,7 @@ if TYPE_CHECKING:
     import lark
     from lark import Lark, Token
 
-# lark, hashlib, tempfile and typing are imported where they are used: a text the plain reader reads (every
+# lark, hashlib, heapq, tempfile and typing are imported where they are used: a text the plain reader reads (every
 # shipped rule file, a world of rules and a map) needs none of them, and they cost ~80 ms a run.
 
 
@@ -289,9 +288,12 @@ def _to_nodes() -> type:
     return _ToNodes
 
 
-# A line holding exactly one ground fact of integers and bare symbols, e.g. `edge(12, b).`
-_FACT_LINE = re.compile(r"[ \t]*([a-z][A-Za-z0-9_]*)\(([-a-zA-Z0-9_, \t]*)\)[ \t]*\.[ \t\r\f]*(?:%[^\n]*)?\Z")
-_FACT_ARG = re.compile(r"[ \t]*(?:(-?[0-9]+)|([a-z][A-Za-z0-9_]*))[ \t]*\Z")
+@cache
+def _fact_patterns() -> tuple[re.Pattern, re.Pattern]:
+    """A line holding exactly one ground fact of integers and bare symbols, e.g. `edge(12, b).`, and one
+    of its arguments. Compiled when first needed: a text the plain reader reads never needs them."""
+    return (re.compile(r"[ \t]*([a-z][A-Za-z0-9_]*)\(([-a-zA-Z0-9_, \t]*)\)[ \t]*\.[ \t\r\f]*(?:%[^\n]*)?\Z"),
+            re.compile(r"[ \t]*(?:(-?[0-9]+)|([a-z][A-Za-z0-9_]*))[ \t]*\Z"))
 
 
 @cache
@@ -338,6 +340,7 @@ def _split_facts(text: str, src: Source) -> tuple[str, list[n.Rule]]:
 
 
 def _lift_facts(text: str, src: Source) -> tuple[str, list[n.Rule]]:
+    fact_line, fact_arg = _fact_patterns()
     lines = text.split("\n")
     masked = _opaque().sub(_mask, text) if '"' in text or "%" in text or "/" in text or "grid" in text else text
     code_lines = lines if masked == text else masked.split("\n")
@@ -347,12 +350,12 @@ def _lift_facts(text: str, src: Source) -> tuple[str, list[n.Rule]]:
     consts: dict[int | str, n.Const] = {}  # constants without a span are shared, as facts repeat them
     for number, line in enumerate(lines, start=1):
         code = code_lines[number - 1]
-        match = _FACT_LINE.match(line) if at_statement_start else None
-        if match is not None and (code == line or _FACT_LINE.match(code)):
+        match = fact_line.match(line) if at_statement_start else None
+        if match is not None and (code == line or fact_line.match(code)):
             pred = match.group(1)
             args = []
             for part in match.group(2).split(",") if match.group(2).strip() else ():
-                arg = _FACT_ARG.match(part)
+                arg = fact_arg.match(part)
                 if arg is None or arg.group(2) in n.RESERVED:
                     args = None
                     break
@@ -405,18 +408,20 @@ def parse_text(text: str, source: str | Source = "inline") -> n.Module:
         raise ParseError("an expression or rule is nested too deeply to read", Span(src, 1, 1, 1, 2),
                          hint="split it into several rules or equations of a few hundred terms each") from None
     if facts:
+        import heapq
+
         items = list(heapq.merge(facts, items, key=lambda item: (item.span.line, item.span.col)))
     return n.Module(src.name, tuple(items))
 
 
-_GRID_BLOCK = re.compile(r"grid[ \t]*\{[^}]*\}")
+_GRID_BLOCK = r"grid[ \t]*\{[^}]*\}"  # compiled (once, by re's cache) when an error needs it
 
 
 def _brace_in_map_row(text: str, pos: int) -> int | None:
     """The offset of a grid block's closing '}' when it stands after a map row's characters on the line of
     the error at `pos`: the map went on past it, and the error is the rest of that row."""
     line_start = text.rfind("\n", 0, pos) + 1
-    for block in _GRID_BLOCK.finditer(text, 0, pos):
+    for block in re.compile(_GRID_BLOCK).finditer(text, 0, pos):
         brace = block.end() - 1
         if block.start() < line_start <= brace < pos and text[line_start:brace].strip():
             return brace
