@@ -25,7 +25,7 @@ from pathlib import Path
 from crl import __version__
 from crl.engine import Model as _EngineModel
 from crl.engine import evaluate as _evaluate
-from crl.errors import CrlError, ProgramError, UsageError, plural
+from crl.errors import CrlError, Frozen, ProgramError, UsageError, frozen, plural
 from crl.output import write, writing
 from crl.program import Program
 from crl.program.query import check_atom, parse_query
@@ -338,13 +338,17 @@ def _joins(program: Program, code: bool) -> list[str]:
     return lines
 
 
-@dataclasses.dataclass
-class Answers:
+@frozen  # (a dataclass written once, crl/errors.py: compiling one costs start-up)
+class Answers(Frozen):
     """What `crl run` prints: each query with its answer rows, and (`relations`) the relations to list."""
 
     model: Model
     queries: list[tuple]            # (query, rows) pairs, rows in answer order
     relations: list[str] | None     # the predicates to print, or None when only the queries are asked
+
+    def __init__(self, model: Model, queries: list[tuple], relations: list[str] | None):
+        own = self.__dict__
+        own["model"], own["queries"], own["relations"] = model, queries, relations
 
     def write(self, out, format: str = "text", *, count: bool = False) -> None:
         """Print to the stream `out` as text, json or csv; `count`: how many answers and facts, not them."""
@@ -456,8 +460,8 @@ def _answers_csv(answers: Answers, rows: dict, out, count: bool) -> None:
 
 
 
-@dataclasses.dataclass
-class Proved:
+@frozen
+class Proved(Frozen):
     """What `crl prove` found: one proof, every answer's proof (`every`), or one proof of a goal chain."""
 
     proofs: list                    # the proofs, smallest first; one for a chain
@@ -465,6 +469,10 @@ class Proved:
     every: bool = False
     evaluation: str = ""            # how the model was evaluated: goal-directed or full, and why
     verdict = "every"               # a program with possible worlds: `WorldsProved.verdict`
+
+    def __init__(self, proofs: list, chain: object = None, every: bool = False, evaluation: str = ""):
+        own = self.__dict__
+        own["proofs"], own["chain"], own["every"], own["evaluation"] = proofs, chain, every, evaluation
 
     def to_json(self) -> dict:
         """A `crl-proof` document, or with `every` a `crl-proof-bundle` of one per answer
@@ -1065,14 +1073,18 @@ __all__ = [
 
 # Possible worlds (docs/worlds.md): a program with uncertain input proves a goal, and plans, in each world.
 
-@dataclasses.dataclass
-class WorldsProved:
+@frozen
+class WorldsProved(Frozen):
     """What `crl prove` found on a program with possible worlds: per world, a proof or none."""
 
     goal: str
     choices: list                   # each world's choices, as strings
     proofs: dict                    # world index -> its proof, for the worlds where the goal holds
     chain: object = None
+
+    def __init__(self, goal: str, choices: list, proofs: dict, chain: object = None):
+        own = self.__dict__
+        own["goal"], own["choices"], own["proofs"], own["chain"] = goal, choices, proofs, chain
 
     @property
     def verdict(self) -> str:

@@ -18,12 +18,12 @@ import sys
 
 import pytest
 
-from crl import errors
+from crl import api, errors
 from crl.errors import Source, Span
-from crl.program import clauses, program, strata
+from crl.program import clauses, program, strata, worlds
 from crl.syntax import nodes as n
 
-CLASSES = [value for module in (n, errors, clauses, strata, program) for value in vars(module).values()
+CLASSES = [value for module in (n, errors, clauses, strata, program, worlds, api) for value in vars(module).values()
            if isinstance(value, type) and dataclasses.is_dataclass(value) and value.__module__ == module.__name__]
 SPAN = Span(Source("t.crl", "p."), 1, 1, 1, 3)
 
@@ -44,7 +44,7 @@ def samples(cls: type) -> list[tuple]:
 def test_every_node_class_is_checked():
     assert {c.__name__ for c in CLASSES} >= {"Var", "Const", "Binary", "Atom", "Rule", "GridBlock", "Module",
                                              "Source", "Span", "Clause", "ProgramWarning", "Layer", "Edge", "Strata",
-                                             "Written"}
+                                             "Written", "Choice", "Answers", "Proved", "WorldsProved"}
 
 
 @pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)
@@ -84,3 +84,21 @@ def test_a_node_class_s_methods_are_written_not_compiled_at_import(cls):
     for method in ("__eq__", "__hash__", "__repr__", "__setattr__"):
         method = getattr(cls, method)
         assert cls is Source or method.__code__.co_filename == errors.__file__, method
+
+
+def test_a_world_behaves_as_its_frozen_dataclass():
+    from crl.grid.world import Walls, World
+
+    fields = [(f.name, f.type, f) for f in dataclasses.fields(World)]
+    ref = dataclasses.make_dataclass("World", fields, frozen=True, eq=False)
+    made = World(3, 1, frozenset(), (0, 0), frozenset({(2, 0)}))
+    theirs = ref(3, 1, frozenset(), (0, 0), frozenset({(2, 0)}), drawing=("S.G",))
+    assert repr(made) == repr(theirs) and made.drawing == ("S.G",)
+    assert made == made and made != World(3, 1, frozenset(), (0, 0), frozenset({(2, 0)}))
+    assert hash(made) == object.__hash__(made)
+    assert made.keys is not World(1, 1, frozenset(), (0, 0), frozenset()).keys  # a dict of its own, as default_factory
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        made.width = 4
+    walls = Walls(("#S.", "##G"))
+    moved = dataclasses.replace(made, walls=walls, drawing=walls.drawing, width=3, height=2)
+    assert moved.walls == {(0, 0), (0, 1), (1, 1)} and moved.drawing == ("#S.", "##G") and moved.start == (0, 0)

@@ -13,10 +13,10 @@ never name a wall, and `start` is never a wall, key or door.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import field
 from collections.abc import Iterator, Mapping, Set
 
-from crl.errors import Span
+from crl.errors import Frozen, Span, frozen
 
 Cell = tuple[int, int]
 
@@ -75,8 +75,8 @@ class Walls(Set):
         return f"Walls({len(self)} cells)"
 
 
-@dataclass(frozen=True, eq=False)
-class World:
+@frozen  # a frozen dataclass, written once (crl/errors.py); equal only to itself
+class World(Frozen):
     """A gridworld map.
 
     `keys` and `doors` map a cell to its lowercase letter (door `A` is opened by key `a`).
@@ -113,9 +113,26 @@ class World:
     drawing: tuple[str, ...] = ()
     agents: Mapping[int, Cell] = field(default_factory=dict)
 
-    def __post_init__(self) -> None:
-        if not self.drawing:
-            object.__setattr__(self, "drawing", self._draw())
+    def __init__(self, width: int, height: int, walls: frozenset[Cell] | Walls, start: Cell, goals: frozenset[Cell],
+                 keys: Mapping[Cell, str] | None = None, doors: Mapping[Cell, str] | None = None,
+                 legend: Mapping[Cell, str] | None = None, blocked: frozenset[Cell] = frozenset(),
+                 forbidden: frozenset[tuple[int, int, str]] = frozenset(), symbols: Mapping[str, str] | None = None,
+                 spans: Mapping[Cell, Span] | None = None, rows: tuple[Span, ...] = (), drawing: tuple[str, ...] = (),
+                 agents: Mapping[int, Cell] | None = None):
+        own = self.__dict__
+        own["width"], own["height"], own["walls"], own["start"], own["goals"] = width, height, walls, start, goals
+        own["keys"] = {} if keys is None else keys
+        own["doors"] = {} if doors is None else doors
+        own["legend"] = {} if legend is None else legend
+        own["blocked"], own["forbidden"] = blocked, forbidden
+        own["symbols"] = {} if symbols is None else symbols
+        own["spans"] = {} if spans is None else spans
+        own["rows"] = rows
+        own["agents"] = {} if agents is None else agents
+        own["drawing"] = drawing or self._draw()
+
+    __eq__ = object.__eq__
+    __hash__ = object.__hash__
 
     def _draw(self) -> tuple[str, ...]:
         glyph = {pred: char for char, pred in sorted(self.symbols.items(), reverse=True)}

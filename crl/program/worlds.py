@@ -16,17 +16,17 @@ chosen character, so a world is exactly a program without uncertainty.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
-from crl.errors import CrlError, WorldError
+from crl.errors import CrlError, Frozen, WorldError, frozen
 from crl.syntax import nodes as n
 
 MAX_WORLDS = 8192
 """The most possible worlds crl reasons about: every world is evaluated (and proved) on its own."""
 
 
-@dataclass(frozen=True)
-class Choice:
+@frozen
+class Choice(Frozen):
     """One uncertain input: its options (each a list of items to add, or a map character) and their names."""
 
     names: tuple[str, ...]
@@ -35,6 +35,12 @@ class Choice:
     cell: tuple[int, int] | None = None          # an uncertain map cell (x, y)
     chars: tuple[str, ...] = ()                  # ... and the characters it may be
     drawn: tuple = ()                            # one_cell: per option, the ((x, y), char) of every cell
+
+    def __init__(self, names: tuple[str, ...], span: object, facts: tuple[tuple[n.Rule, ...], ...] = (),
+                 cell: tuple[int, int] | None = None, chars: tuple[str, ...] = (), drawn: tuple = ()):
+        own = self.__dict__
+        own["names"], own["span"], own["facts"], own["cell"], own["chars"], own["drawn"] = \
+            names, span, facts, cell, chars, drawn
 
     @property
     def on_map(self) -> bool:
