@@ -309,8 +309,9 @@ def relations(world: World, preds: Iterable[str] | None = None) -> dict[str, lis
                 wall.extend(zip(_positions(row, _WALL), repeat(y)))
             if cell is None and floor is None:
                 continue
-            xs = list(_positions(row, _OPEN))
+            xs = _positions(row, _OPEN)
             if cell is not None:
+                xs = list(xs) if floor is not None else xs  # listed only when both read them
                 cell.extend(zip(xs, repeat(y)))
             if floor is not None:
                 doors = door_xs.get(y)

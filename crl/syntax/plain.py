@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import re
 import sys
+from itertools import islice
 
 from crl.errors import Source, Span
 from crl.syntax import nodes as n
@@ -96,12 +97,12 @@ class _Reader:
 
     def token(self, ahead: int = 0) -> tuple | None:
         i = self.at + ahead
-        while len(self.tokens) <= i:
-            token = next(self.more, None)
-            if token is None:
+        tokens = self.tokens
+        if i >= len(tokens):  # read on, some tokens at a time
+            tokens.extend(islice(self.more, i + 64 - len(tokens)))
+            if i >= len(tokens):
                 return None
-            self.tokens.append(token)
-        return self.tokens[i]
+        return tokens[i]
 
     def peek(self, ahead: int = 0) -> str:
         token = self.token(ahead)
