@@ -303,13 +303,14 @@ def relations(world: World, preds: Iterable[str] | None = None) -> dict[str, lis
     door_xs: dict[int, set[int]] = {}
     for x, y in world.doors:
         door_xs.setdefault(y, set()).add(x)
+    columns = list(range(world.width))  # one int object per column, shared by the rows' facts
     with collector.paused():
         for y, row in enumerate(world.drawing if per_cell else ()):
             if wall is not None:
-                wall.extend(zip(_positions(row, _WALL), repeat(y)))
+                wall.extend(zip(_positions(row, _WALL, columns), repeat(y)))
             if cell is None and floor is None:
                 continue
-            xs = _positions(row, _OPEN)
+            xs = _positions(row, _OPEN, columns)
             if cell is not None:
                 xs = list(xs) if floor is not None else xs  # listed only when both read them
                 cell.extend(zip(xs, repeat(y)))
@@ -328,15 +329,17 @@ _WALL, _OPEN = "#".__eq__, "#".__ne__
 _TABLES = {_WALL: bytes(c == ord("#") for c in range(256)), _OPEN: bytes(c != ord("#") for c in range(256))}
 
 
-def _positions(row: str, test) -> Iterable[int]:
-    """The columns of `row` whose character passes `test` (`_WALL` or `_OPEN`), found without a Python loop.
+def _positions(row: str, test, columns: list[int] | None = None) -> Iterable[int]:
+    """The columns of `row` whose character passes `test` (`_WALL` or `_OPEN`), found without a Python loop;
+    taken from `columns` (a list of 0, 1, ... at least as long as the row) when given.
 
     >>> list(_positions("#S.#", _WALL)), list(_positions("#S.#", _OPEN)), list(_positions("#é#", _OPEN))
     ([0, 3], [1, 2], [1])
     """
+    columns = range(len(row)) if columns is None or len(columns) < len(row) else columns
     if row.isascii():
-        return compress(range(len(row)), row.encode("ascii").translate(_TABLES[test]))
-    return compress(range(len(row)), map(test, row))
+        return compress(columns, row.encode("ascii").translate(_TABLES[test]))
+    return compress(columns, map(test, row))
 
 
 def _row_major(cell: Cell) -> tuple[int, int]:
