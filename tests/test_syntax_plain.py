@@ -165,15 +165,15 @@ def test_text_outside_plain_rules_is_refused_or_read_the_same(text, odd, data):
     agrees(text[:at] + odd + text[at:])
 
 
-def test_planning_a_maze_imports_neither_lark_nor_typing(tmp_path):
+def test_planning_a_maze_imports_neither_lark_nor_typing_nor_heapq(tmp_path):
     # Start-up is part of every run's cost: the plain reader is there so that a world of rules and a map
-    # needs no lark, and typing is kept out of the modules a run imports.
+    # needs no lark, and typing and heapq (which only lark's path uses) are kept out of the modules a run imports.
     import subprocess
     import sys
 
     world = tmp_path / "w.crl"
     world.write_text("grid {\n#####\n#S.G#\n#####\n}\n", encoding="utf-8")
     code = ("import sys; from crl import api; api.plan(api.load(sys.argv[1])); "
-            "print(sorted(m for m in ('lark', 'typing') if m in sys.modules))")
+            "print(sorted(m for m in ('lark', 'typing', 'heapq') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code, str(world)], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
