@@ -437,3 +437,21 @@ def test_plan_proofs_are_valid_and_constructive():
     (goal,) = model.facts("plan_goal")
     result = crl.check(model.proof("plan_goal(%d, %d, %d)" % goal).to_json())
     assert result.valid and result.constructive
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.text("#.Sa~é", min_size=0, max_size=7), min_size=1, max_size=6),
+       st.lists(st.tuples(st.integers(-1, 8), st.integers(-1, 7)), max_size=40))
+def test_walls_read_from_a_drawing_are_the_set_of_its_wall_cells(rows, asked):
+    # A naive reference: every `#`, as a frozenset. `Walls` answers from the drawing, then (after a
+    # quarter of the map's cells in questions) from the frozenset it builds: the same answers either way.
+    from crl.grid.world import Walls
+
+    reference = frozenset((x, y) for y, row in enumerate(rows) for x, c in enumerate(row) if c == "#")
+    walls = Walls(tuple(rows))
+    assert len(walls) == len(reference)
+    for cell in asked + asked:
+        assert (cell in walls) == (cell in reference), cell
+    assert "not a cell" not in walls and (1,) not in walls
+    assert walls == reference and reference == walls and hash(walls) == hash(reference)
+    assert sorted(walls) == sorted(reference) and (walls | {(9, 9)}) == reference | {(9, 9)}

@@ -16,11 +16,11 @@ from __future__ import annotations
 import dataclasses
 import re
 from collections.abc import Iterable
-from itertools import compress, repeat
+from itertools import repeat
 
 from crl import collector
 from crl.errors import Span, WorldError
-from crl.grid.world import Cell, Walls, World
+from crl.grid.world import _OPEN, _WALL, Cell, Walls, World, _positions
 
 CHARACTERS = {"#": "wall", ".": "floor", "S": "start", "G": "goal"}
 """Characters with a fixed meaning besides the letters (keys a-z, doors A-Z) and the agent digits 1-9."""
@@ -321,25 +321,6 @@ def relations(world: World, preds: Iterable[str] | None = None) -> dict[str, lis
     for pred, args, _span in facts(world, wanted - {"size", "cell", "wall", "floor"}):
         out.setdefault(pred, []).append(args)
     return out
-
-
-_WALL, _OPEN = "#".__eq__, "#".__ne__
-# The same tests as byte tables (1 where the test passes), for rows of ASCII: translating a row's
-# bytes reads a 300-column map row twice as fast as calling the test on each character.
-_TABLES = {_WALL: bytes(c == ord("#") for c in range(256)), _OPEN: bytes(c != ord("#") for c in range(256))}
-
-
-def _positions(row: str, test, columns: list[int] | None = None) -> Iterable[int]:
-    """The columns of `row` whose character passes `test` (`_WALL` or `_OPEN`), found without a Python loop;
-    taken from `columns` (a list of 0, 1, ... at least as long as the row) when given.
-
-    >>> list(_positions("#S.#", _WALL)), list(_positions("#S.#", _OPEN)), list(_positions("#é#", _OPEN))
-    ([0, 3], [1, 2], [1])
-    """
-    columns = range(len(row)) if columns is None or len(columns) < len(row) else columns
-    if row.isascii():
-        return compress(columns, row.encode("ascii").translate(_TABLES[test]))
-    return compress(columns, map(test, row))
 
 
 def _row_major(cell: Cell) -> tuple[int, int]:

@@ -14,7 +14,8 @@ never name a wall, and `start` is never a wall, key or door.
 from __future__ import annotations
 
 from dataclasses import field
-from collections.abc import Iterator, Mapping, Set
+from collections.abc import Iterable, Iterator, Mapping, Set
+from itertools import compress, repeat
 
 from crl.errors import Frozen, Span, frozen
 
@@ -26,14 +27,34 @@ MOVES: dict[str, tuple[int, int]] = {"up": (0, -1), "down": (0, 1), "left": (-1,
 DIRECTIONS: dict[tuple[int, int], str] = {delta: move for move, delta in MOVES.items()}
 """The move of each (dx, dy): `MOVES` read backwards."""
 
+_WALL, _OPEN = "#".__eq__, "#".__ne__
+# The same tests as byte tables (1 where the test passes), for rows of ASCII: translating a row's
+# bytes reads a 300-column map row twice as fast as calling the test on each character.
+_TABLES = {_WALL: bytes(c == ord("#") for c in range(256)), _OPEN: bytes(c != ord("#") for c in range(256))}
+
+
+def _positions(row: str, test, columns: list[int] | None = None) -> Iterable[int]:
+    """The columns of `row` whose character passes `test` (`_WALL` or `_OPEN`), found without a Python loop;
+    taken from `columns` (a list of 0, 1, ... at least as long as the row) when given.
+
+    >>> list(_positions("#S.#", _WALL)), list(_positions("#S.#", _OPEN)), list(_positions("#é#", _OPEN))
+    ([0, 3], [1, 2], [1])
+    """
+    columns = range(len(row)) if columns is None or len(columns) < len(row) else columns
+    if row.isascii():
+        return compress(columns, row.encode("ascii").translate(_TABLES[test]))
+    return compress(columns, map(test, row))
+
 
 class Walls(Set):
-    """The wall cells of a map, read from its drawing (the `#` characters): a set of cells that
-    is never built. A decoded world's walls are most of its cells, and a plan asks only about
-    the few its replay steps onto; building them as tuples was a third of loading a maze.
+    """The wall cells of a map, read from its drawing (the `#` characters): a set of cells built
+    only if it is asked about a lot. A decoded world's walls are most of its cells, and a plan asks
+    only about the few its replay steps onto; building them as tuples was a third of loading a maze.
+    Asked about more often than a quarter of the map's cells (a search over states in Python),
+    it builds them once as a frozenset, and answers from it.
 
-    It is a read-only set like `frozenset`, and equal to the frozenset of the same cells;
-    operators with other sets give a frozenset.
+    It is a read-only set like `frozenset`, and equal to the frozenset of the same cells, which it
+    iterates as; operators with other sets give a frozenset.
 
     >>> walls = Walls(("#S.", "##G"))
     >>> (0, 1) in walls, (2, 1) in walls, len(walls), walls == {(0, 0), (0, 1), (1, 1)}
@@ -42,34 +63,45 @@ class Walls(Set):
     [(0, 0), (0, 1), (1, 1), (2, 2)]
     """
 
-    __slots__ = ("drawing", "_size")
+    __slots__ = ("drawing", "_cells", "_unasked")
 
     def __init__(self, drawing: tuple[str, ...]):
         self.drawing = drawing
-        self._size: int | None = None
+        self._cells: frozenset[Cell] | None = None
+        self._unasked = sum(map(len, drawing)) // 4  # questions answered from the drawing before building
 
     @classmethod
     def _from_iterable(cls, cells) -> frozenset[Cell]:
         return frozenset(cells)
 
+    def cells(self) -> frozenset[Cell]:
+        """The walls as a frozenset, built on the first call."""
+        if self._cells is None:
+            built: list[Cell] = []
+            columns = list(range(max(map(len, self.drawing), default=0)))
+            for y, row in enumerate(self.drawing):
+                built.extend(zip(_positions(row, _WALL, columns), repeat(y)))
+            self._cells = frozenset(built)
+        return self._cells
+
     def __contains__(self, cell) -> bool:
-        try:
-            x, y = cell
-            return 0 <= y < len(self.drawing) and 0 <= x < len(self.drawing[y]) and self.drawing[y][x] == "#"
-        except (TypeError, ValueError):  # not a pair of integers: not a cell
-            return False
+        if self._cells is None and self._unasked > 0:
+            self._unasked -= 1
+            try:
+                x, y = cell
+                return 0 <= y < len(self.drawing) and 0 <= x < len(self.drawing[y]) and self.drawing[y][x] == "#"
+            except (TypeError, ValueError):  # not a pair: not a cell
+                return False
+        return cell in self.cells()
 
     def __iter__(self) -> Iterator[Cell]:
-        for y, row in enumerate(self.drawing):
-            yield from ((x, y) for x, c in enumerate(row) if c == "#")
+        return iter(self.cells())
 
     def __len__(self) -> int:
-        if self._size is None:
-            self._size = sum(row.count("#") for row in self.drawing)
-        return self._size
+        return len(self._cells) if self._cells is not None else sum(row.count("#") for row in self.drawing)
 
     def __hash__(self) -> int:
-        return hash(frozenset(self))  # as the equal frozenset's
+        return hash(self.cells())  # as the equal frozenset's
 
     def __repr__(self) -> str:
         return f"Walls({len(self)} cells)"
