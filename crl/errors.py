@@ -16,17 +16,15 @@ from __future__ import annotations
 from dataclasses import FrozenInstanceError, dataclass, fields
 from operator import attrgetter
 
-_set = object.__setattr__
-
-
 class Frozen:
     """What `@dataclass(frozen=True)` gives a class, written once for every frozen class of crl.
 
     Why: Python 3.11's dataclasses compile six functions for each frozen class at import
-    (~1.5 ms a class, and crl has some thirty). A class made with `frozen` still is a dataclass
-    (`fields`, `replace` and `__match_args__` work as before) with its own `__init__` (which sets
-    its fields with `object.__setattr__`); equality, hash, repr and the refusal to change a field
-    behave exactly as the frozen dataclass's (tests/test_syntax_nodes.py).
+    (~1.5 ms a class, and crl has two dozen). A class made with `frozen` still is a dataclass
+    (`fields`, `replace` and `__match_args__` work as before) with its own `__init__`, which stores
+    its fields in its `__dict__` (what `object.__setattr__` would do, twice as fast); equality,
+    hash, repr and the refusal to change a field behave exactly as the frozen dataclass's
+    (tests/test_syntax_nodes.py).
     """
 
     __slots__ = ()
@@ -73,8 +71,8 @@ class Source(Frozen):
     text: str
 
     def __init__(self, name: str, text: str):
-        _set(self, "name", name)
-        _set(self, "text", text)
+        own = self.__dict__
+        own["name"], own["text"] = name, text
 
     __eq__ = object.__eq__  # a source is equal only to itself, as an `eq=False` dataclass
     __hash__ = object.__hash__
@@ -100,7 +98,7 @@ class Span(Frozen):
     end_col: int
 
     def __init__(self, source: Source, line: int, col: int, end_line: int, end_col: int):
-        own = self.__dict__  # (stored directly: twice as fast as `object.__setattr__`, and spans are many)
+        own = self.__dict__
         own["source"] = source
         own["line"] = line
         own["col"] = col

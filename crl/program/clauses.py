@@ -21,9 +21,6 @@ from crl.program import arith
 from crl.syntax import nodes as n
 
 
-_set = object.__setattr__
-
-
 @frozen
 class Clause(Frozen):
     """A lowered rule: `head :- body.` with its number in the program and where it was written."""
@@ -36,11 +33,12 @@ class Clause(Frozen):
 
     def __init__(self, id: int, head: n.Atom, body: tuple[n.Literal, ...], span: Span | None = None,
                  text: str = ""):
-        _set(self, "id", id)
-        _set(self, "head", head)
-        _set(self, "body", body)
-        _set(self, "span", span)
-        _set(self, "text", text)
+        own = self.__dict__
+        own["id"] = id
+        own["head"] = head
+        own["body"] = body
+        own["span"] = span
+        own["text"] = text
 
     @property
     def positives(self) -> tuple[n.Atom, ...]:
@@ -226,10 +224,11 @@ class ProgramWarning(Frozen):
     hint: str = ""
 
     def __init__(self, code: str, message: str, span: Span | None, hint: str = ""):
-        _set(self, "code", code)
-        _set(self, "message", message)
-        _set(self, "span", span)
-        _set(self, "hint", hint)
+        own = self.__dict__
+        own["code"] = code
+        own["message"] = message
+        own["span"] = span
+        own["hint"] = hint
 
     def __str__(self) -> str:
         where = f"{self.span}: " if self.span is not None else ""

@@ -176,9 +176,10 @@ class Written(Frozen):
     span: Span | None = field(default=None, compare=False)
 
     def __init__(self, pred: str, rows: frozenset, span: Span | None = None):
-        object.__setattr__(self, "pred", pred)
-        object.__setattr__(self, "rows", rows)
-        object.__setattr__(self, "span", span)
+        own = self.__dict__
+        own["pred"] = pred
+        own["rows"] = rows
+        own["span"] = span
 
 
 def build(items: list[n.Item], source: str = "inline") -> Program:

@@ -21,9 +21,6 @@ from crl.program.clauses import Clause
 from crl.syntax import nodes as n
 
 
-_set = object.__setattr__
-
-
 @frozen
 class Layer(Frozen):
     """Predicates evaluated together in one semi-naive fixpoint, with their rules."""
@@ -35,10 +32,11 @@ class Layer(Frozen):
 
     def __init__(self, index: int, predicates: frozenset[str], rules: tuple[Clause, ...],
                  sccs: tuple[frozenset[str], ...]):
-        _set(self, "index", index)
-        _set(self, "predicates", predicates)
-        _set(self, "rules", rules)
-        _set(self, "sccs", sccs)
+        own = self.__dict__
+        own["index"] = index
+        own["predicates"] = predicates
+        own["rules"] = rules
+        own["sccs"] = sccs
 
 
 @frozen
@@ -50,9 +48,10 @@ class Edge(Frozen):
     literal: n.Literal
 
     def __init__(self, negative: bool, clause: Clause, literal: n.Literal):
-        _set(self, "negative", negative)
-        _set(self, "clause", clause)
-        _set(self, "literal", literal)
+        own = self.__dict__
+        own["negative"] = negative
+        own["clause"] = clause
+        own["literal"] = literal
 
 
 class Graph:
@@ -164,8 +163,9 @@ class Strata(Frozen):
     graph: Graph
 
     def __init__(self, layers: tuple[Layer, ...], graph: Graph):
-        _set(self, "layers", layers)
-        _set(self, "graph", graph)
+        own = self.__dict__
+        own["layers"] = layers
+        own["graph"] = graph
 
     def layer_of(self, pred: str) -> int:
         for layer in self.layers:
