@@ -16,11 +16,11 @@ from __future__ import annotations
 import dataclasses
 import re
 from collections.abc import Iterable
-from itertools import compress, repeat
+from itertools import repeat
 
 from crl import collector
 from crl.errors import Span, WorldError
-from crl.grid.world import Cell, World
+from crl.grid.world import _OPEN, _WALL, Cell, Walls, World, _positions
 
 CHARACTERS = {"#": "wall", ".": "floor", "S": "start", "G": "goal"}
 """Characters with a fixed meaning besides the letters (keys a-z, doors A-Z) and the agent digits 1-9."""
@@ -109,7 +109,6 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None,
     rows = lines[first:last]
     width = max(len(row) for row in rows)
     height = len(rows)
-    walls: list[Cell] = []
     goals: list[Cell] = []
     keys: dict[Cell, str] = {}
     doors: dict[Cell, str] = {}
@@ -123,11 +122,10 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None,
             i = first + y
             line, col = line_col(i)
             row_spans.append(Span(source, line, col, line, col + len(row)))
+            if not row.strip("#."):  # walls and floor only, as most rows of a maze are: nothing to record
+                continue
             if bad := meaningful.search(row):
                 _raise_meaningless(bad.group(), cell_span(i, bad.start()))
-            if "#" in row:
-                walls.extend(zip(_positions(row, _WALL), repeat(y)))
-            walls.extend((x, y) for x in range(len(row), width))
             for found in special.finditer(row):
                 c, x = found.group(), found.start()
                 cell = (x, y)
@@ -153,6 +151,8 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None,
                     keys[cell] = value
                 else:
                     doors[cell] = value
+    drawing = tuple(row.ljust(width, "#") for row in rows)
+    walls = Walls(drawing)
     for number, cell, span in starts:
         _add_start(agents, number, cell, span, walls, keys, doors, width, height, spans)
     if agents and start is not None:
@@ -163,13 +163,12 @@ def decode(text: str, origin: Span, legend: dict[str, str] | None = None,
     if start is None:
         raise WorldError("the map has no start `S`", origin,
                          hint="put one `S` where the agent starts")
-    drawing = tuple(row.ljust(width, "#") for row in rows)
-    return World(width=width, height=height, walls=frozenset(walls), start=start,
+    return World(width=width, height=height, walls=walls, start=start,
                  goals=frozenset(goals), keys=keys, doors=doors, legend=cells_legend,
                  symbols=legend, spans=spans, rows=tuple(row_spans), drawing=drawing, agents=agents)
 
 
-def _add_start(agents: dict[int, Cell], number: int, cell: Cell, span: Span | None, walls: list[Cell],
+def _add_start(agents: dict[int, Cell], number: int, cell: Cell, span: Span | None, walls: Walls,
                keys: dict[Cell, str], doors: dict[Cell, str], width: int, height: int,
                spans: dict[Cell, Span]) -> None:
     """Agent `number` starts on `cell`, as a `start_of` fact says: a floor cell nobody else starts on."""
@@ -304,14 +303,16 @@ def relations(world: World, preds: Iterable[str] | None = None) -> dict[str, lis
     door_xs: dict[int, set[int]] = {}
     for x, y in world.doors:
         door_xs.setdefault(y, set()).add(x)
+    columns = list(range(world.width))  # one int object per column, shared by the rows' facts
     with collector.paused():
         for y, row in enumerate(world.drawing if per_cell else ()):
             if wall is not None:
-                wall.extend(zip(_positions(row, _WALL), repeat(y)))
+                wall.extend(zip(_positions(row, _WALL, columns), repeat(y)))
             if cell is None and floor is None:
                 continue
-            xs = list(_positions(row, _OPEN))
+            xs = _positions(row, _OPEN, columns)
             if cell is not None:
+                xs = list(xs) if floor is not None else xs  # listed only when both read them
                 cell.extend(zip(xs, repeat(y)))
             if floor is not None:
                 doors = door_xs.get(y)
@@ -320,23 +321,6 @@ def relations(world: World, preds: Iterable[str] | None = None) -> dict[str, lis
     for pred, args, _span in facts(world, wanted - {"size", "cell", "wall", "floor"}):
         out.setdefault(pred, []).append(args)
     return out
-
-
-_WALL, _OPEN = "#".__eq__, "#".__ne__
-# The same tests as byte tables (1 where the test passes), for rows of ASCII: translating a row's
-# bytes reads a 300-column map row twice as fast as calling the test on each character.
-_TABLES = {_WALL: bytes(c == ord("#") for c in range(256)), _OPEN: bytes(c != ord("#") for c in range(256))}
-
-
-def _positions(row: str, test) -> Iterable[int]:
-    """The columns of `row` whose character passes `test` (`_WALL` or `_OPEN`), found without a Python loop.
-
-    >>> list(_positions("#S.#", _WALL)), list(_positions("#S.#", _OPEN)), list(_positions("#é#", _OPEN))
-    ([0, 3], [1, 2], [1])
-    """
-    if row.isascii():
-        return compress(range(len(row)), row.encode("ascii").translate(_TABLES[test]))
-    return compress(range(len(row)), map(test, row))
 
 
 def _row_major(cell: Cell) -> tuple[int, int]:
@@ -361,6 +345,7 @@ def redraw(world: World, cells: dict[Cell, str]) -> World:
     legend = dict(world.symbols)
     rows = {y: list(world.drawing[y]) for _, y in cells if 0 <= y < world.height}  # only the rows redrawn
     walls, goals = world.walls, set(world.goals)  # the walls are copied only when they change
+    drawn = isinstance(walls, Walls)  # walls read from the drawing are read from the new one
     keys, doors, cells_legend, spans = dict(world.keys), dict(world.doors), dict(world.legend), dict(world.spans)
     start: Cell | None = world.start
     for (x, y), char in cells.items():
@@ -374,15 +359,16 @@ def redraw(world: World, cells: dict[Cell, str]) -> World:
         old = rows[y][x]
         if old == "S" and char != "S":
             start = None
-        if cell in walls:
+        if not drawn and cell in walls:
             walls = walls if isinstance(walls, set) else set(walls)
             walls.discard(cell)
         goals.discard(cell), keys.pop(cell, None), doors.pop(cell, None)
         cells_legend.pop(cell, None), spans.pop(cell, None)
         rows[y][x] = char
         if kind == "wall":
-            walls = walls if isinstance(walls, set) else set(walls)
-            walls.add(cell)
+            if not drawn:
+                walls = walls if isinstance(walls, set) else set(walls)
+                walls.add(cell)
             continue
         if kind == "floor":
             continue
@@ -407,9 +393,10 @@ def redraw(world: World, cells: dict[Cell, str]) -> World:
     drawing = list(world.drawing)
     for y in {y for _, y in cells}:
         drawing[y] = "".join(rows[y])
-    return dataclasses.replace(world, walls=frozenset(walls), start=start, goals=frozenset(goals), keys=keys,
-                               doors=doors, legend=cells_legend, spans=spans, drawing=tuple(drawing),
-                               blocked=frozenset(), forbidden=frozenset())
+    drawing = tuple(drawing)
+    return dataclasses.replace(world, walls=Walls(drawing) if drawn else frozenset(walls), start=start,
+                               goals=frozenset(goals), keys=keys, doors=doors, legend=cells_legend, spans=spans,
+                               drawing=drawing, blocked=frozenset(), forbidden=frozenset())
 
 
 def cell_facts(world: World, cells: Iterable[Cell], preds: Iterable[str]) -> set[tuple[str, tuple]]:
