@@ -243,7 +243,7 @@ def _outcome(read):
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.integers(1, 3), st.lists(st.tuples(st.lists(_int_like, min_size=1, max_size=4),
+@given(st.integers(1, 5), st.lists(st.tuples(st.lists(_int_like, min_size=1, max_size=4),
                                              st.integers(0, 9).map(bool)), min_size=1, max_size=8),
        st.sampled_from(["\t", ","]), st.sampled_from(["\n", "\r\n"]), st.booleans(), st.booleans(), st.booleans(),
        st.sampled_from([1, 2, 3, 5, 8, 13, 40, inputs.CHUNK_BYTES]))
@@ -509,3 +509,15 @@ def test_a_block_changed_since_the_first_pass_goes_to_the_careful_reader(changed
     # let JSON make floats, nulls or strings into rows.
     with pytest.raises(inputs._NotPlain):
         list(inputs._block_rows(changed, 1, "\t", 2))
+
+
+@pytest.mark.parametrize("field", ["0", "00", "01", "-0", "-00", "-01", "010", "-010", "08", "1", "-1", "10", "100"])
+@pytest.mark.parametrize("where", ["first", "later"])
+def test_a_field_with_a_leading_zero_reads_as_the_careful_reader_reads_it(tmp_path, field, where):
+    # Whatever the integer reader converts with (JSON refuses a leading zero; C's strtol would read
+    # 00, 01 and -0 as booleans in a pickle, 010 as octal), a file with such a field means what int() says.
+    line = f"{field}\t7\n" if where == "first" else f"7\t{field}\n"
+    content = "5\t6\n" * (where == "later") + line + "8\t9\n"
+    rows = program(tmp_path, {"edge.tsv": content}).facts["edge"]
+    expected = {tuple(int(f) for f in text.split("\t")) for text in content.splitlines()}
+    assert rows == expected and all(type(v) is int for row in rows for v in row)
