@@ -3,7 +3,8 @@
 Every change goes through the relation's methods (add_inputs, advance, insert, discard), mixed at
 random with indexes built at random moments; after each one, every index must hold exactly the
 facts, each bucket in the order the facts were added (evaluation's join order, hence its proofs,
-depends on it), and no empty bucket may be left behind by a removal. An index, once built, stays the
+depends on it), a key's one tuple kept bare and several in a bucket, and no empty bucket may be
+left behind by a removal. An index, once built, stays the
 same dict throughout (compiled rules keep it from one run to the next).
 """
 
@@ -78,7 +79,10 @@ def test_every_change_keeps_every_index_exact_and_in_insertion_order(shared, ops
         assert all(rel.indexes[where] is idx for where, idx in built.items())
         assert given_rows == set(shared)
         for where, idx in rel.indexes.items():
-            assert {key: list(bucket) for key, bucket in idx.items()} == expected_index(facts, where), where
+            assert {key: list(Relation.rows_at(bucket)) for key, bucket in idx.items()} == expected_index(facts, where), where
+            # A key's one tuple is kept bare, several in a bucket (compiled rules rely on the two forms).
+            assert all((type(bucket) is dict) == (len(expected_index(facts, where)[key]) > 1)
+                       for key, bucket in idx.items()), where
 
 
 def test_a_removal_leaves_the_other_rows_of_its_bucket_in_order():
@@ -88,5 +92,8 @@ def test_a_removal_leaves_the_other_rows_of_its_bucket_in_order():
     rel.discard((1, "b"))
     rel.discard((2, "a"))
     rel.insert((1, "b"), (0, (1, "a")))
-    assert [list(by_first[k]) for k in by_first] == [[(1, "a"), (1, "c"), (1, "b")]]
+    assert [list(Relation.rows_at(by_first[k])) for k in by_first] == [[(1, "a"), (1, "c"), (1, "b")]]
+    rel.discard((1, "a"))
+    rel.discard((1, "c"))
+    assert by_first == {1: (1, "b")}  # one tuple left: kept bare again
     assert rel.facts[(1, "b")] == (0, (1, "a"))

@@ -59,7 +59,7 @@ def _ints(a, b):
 
 
 _RUNTIME = {"_div": arith.div, "_mod": arith.mod, "_shl": arith.shl, "_shr": arith.shr, "_mul": _mul,
-            "_add": _add, "_ints": _ints}
+            "_add": _add, "_ints": _ints, "_rows_at": Relation.rows_at}
 
 
 @dataclass
@@ -203,15 +203,48 @@ class _Writer:
         if step.source == "delta":
             source = self.delta_source or self.attr_of(rel, "delta")
         elif step.bound:
-            # A key with no bucket (most lookups of a search) skips the loop without entering it.
+            # A key with no tuple (most lookups of a search) skips the loop without entering it; a key
+            # with one has it bare, not in a bucket (relation.py).
             self.emit(f"b{f} = {self.index_of(rel, step.bound)}.get({self.key(lit, step.bound)})", note)
             self.emit(f"if b{f} is None: {self.fail()}")
-            source, note = f"b{f}", ""
+            source, note = f"(b{f},) if type(b{f}) is not dict else b{f}", ""
         else:
             source = self.facts_of(rel)
         self.emit(f"for {f} in {source}:", note)
         self.indent += 1
         self.depth += 1
+        self.bind_fields(step, f, bound)
+
+    def lookup_last(self, step: JoinStep, bound: set[str], fact_var: dict[int, str], rest) -> None:
+        """The plan's last index lookup, then `rest(bound, fact_var)` (the steps after it and the head):
+        once on a key's one tuple, without a loop, and once in a loop over a bucket of several.
+
+        A search's lookups mostly find one tuple (the cell a move reaches), and a loop entered for one
+        tuple costs as much as the rest of the body: the planner's move rules run about a third faster."""
+        lit = step.literal
+        f = f"f{int(step.body_index)}"
+        self.emit(f"b{f} = {self.index_of(self.relations[lit.pred], step.bound)}.get({self.key(lit, step.bound)})",
+                  self.literal_note(lit, step.body_index))
+        self.emit(f"if b{f} is None: {self.fail()}")
+        self.emit(f"if type(b{f}) is not dict:  # the key's one tuple")
+        indent, depth, int_vars = self.indent, self.depth, set(self.int_vars)
+        self.indent += 1
+        one_bound, one_facts = set(bound), {**fact_var, step.body_index: f"b{f}"}
+        self.bind_fields(step, f"b{f}", one_bound)
+        rest(one_bound, one_facts)
+        self.indent, self.depth, self.int_vars = indent, depth, int_vars
+        self.emit("else:")
+        self.indent += 1
+        fact_var[step.body_index] = f
+        self.emit(f"for {f} in b{f}:")
+        self.indent += 1
+        self.depth += 1
+        self.bind_fields(step, f, bound)
+        rest(bound, fact_var)
+
+    def bind_fields(self, step: JoinStep, f: str, bound: set[str]) -> None:
+        """Test and bind the arguments of the tuple named `f` that the lookup did not fix."""
+        lit = step.literal
         fresh = [a for a in lit.args]
         simple = all(isinstance(a, n.Var) and a.name not in bound for a in fresh) and \
             len({a.name for a in fresh}) == len(fresh) and fresh
@@ -226,12 +259,12 @@ class _Writer:
             if step.source == "facts" and p in step.bound:
                 continue  # guaranteed by the index lookup
             if isinstance(arg, n.Const) or arg.name in before:
-                self.emit(f"if {f}[{p}] != {self.expr(arg)[0]}: continue")
+                self.emit(f"if {f}[{p}] != {self.expr(arg)[0]}: {self.fail()}")
         for p, arg in enumerate(lit.args):
             if isinstance(arg, n.Const) or arg.name in before:
                 continue
             if arg.name in bound:  # a variable this atom repeats: p(X, X)
-                self.emit(f"if {f}[{p}] != {self.expr(arg)[0]}: continue")
+                self.emit(f"if {f}[{p}] != {self.expr(arg)[0]}: {self.fail()}")
             else:
                 self.emit(f"{self.var(arg.name)} = {f}[{p}]")
                 bound.add(arg.name)
@@ -245,7 +278,7 @@ class _Writer:
             self.emit("pass", note + ": always true, its relation is complete and empty")
         elif repeats:
             # `not s(X, P, P)`: no fact of the bucket has equal values where P repeats.
-            source = f"{self.index_of(rel, step.bound)}.get({self.key(atom, step.bound)}, ())" \
+            source = f"_rows_at({self.index_of(rel, step.bound)}.get({self.key(atom, step.bound)}))" \
                 if step.bound else self.facts_of(rel)
             test = " and ".join(f"t[{p}] == t[{q}]" for p, q in repeats)
             self.emit(f"if any({test} for t in {source}): {self.fail()}", note)
@@ -378,21 +411,23 @@ def _compile_variant(clause: Clause, delta_index: int | None, relations: dict[st
         index = clause.body.index(dead[0])
         source = f"# {_shape(clause, w)}: never fires, body atom #{index} is over a complete, empty relation\n"
         return Compiled(clause, delta_index, steps, source, _never), []
-    fact_var: dict[int, str] = {}
-    _emit_steps(w, steps, set(), fact_var)
     target_facts = w.facts_of(head)
     target_new = w.attr_of(head, "new")
-    w.emit(f"t = {w.tuple_of(clause.head.args)}")
     if proofs and clock is not None:
         w.env["_Derived"], w.env["_clock"] = Derived, clock
         w.recipe += [("_Derived", "value", Derived), ("_clock", "clock", None)]
         w.prelude.append(f"mark = _Derived({int(clause.id)}, _clock[0])")
-        w.emit(f"if t not in {target_facts}: {target_new}.setdefault(t, mark)")
-    elif proofs:
-        prov = _provenance(clause, fact_var)
-        w.emit(f"if t not in {target_facts}: {target_new}.setdefault(t, {prov})")
-    else:
-        w.emit(f"if t not in {target_facts}: {target_new}[t] = None")
+
+    def write_head(fact_var: dict[int, str]) -> None:
+        w.emit(f"t = {w.tuple_of(clause.head.args)}")
+        if proofs and clock is not None:
+            w.emit(f"if t not in {target_facts}: {target_new}.setdefault(t, mark)")
+        elif proofs:
+            w.emit(f"if t not in {target_facts}: {target_new}.setdefault(t, {_provenance(clause, fact_var)})")
+        else:
+            w.emit(f"if t not in {target_facts}: {target_new}[t] = None")
+
+    _emit_steps(w, steps, set(), {}, write_head)
     w.close_calls()
     variant = "all facts" if delta_index is None else f"delta of body atom {int(delta_index) + 1}"
     source, run = _finish(w, variant, "run()")
@@ -458,12 +493,14 @@ def _compile_probe(clause: Clause, along, relations: dict[str, Relation]) -> tup
             if isinstance(arg, n.Var) and arg.name not in bound:
                 w.emit(f"{w.var(arg.name)} = h[{p}]")
                 bound.add(arg.name)
-    fact_var: dict[int, str] = {}
-    _emit_steps(w, steps, bound, fact_var)
-    w.emit(f"t = {w.tuple_of(clause.head.args)}")
-    if along == "head":
-        w.emit(f"if t != h: {w.fail()}")
-    w.emit(f"out.append((t, {_provenance(clause, fact_var)}))")
+
+    def write_match(fact_var: dict[int, str]) -> None:
+        w.emit(f"t = {w.tuple_of(clause.head.args)}")
+        if along == "head":
+            w.emit(f"if t != h: {w.fail()}")
+        w.emit(f"out.append((t, {_provenance(clause, fact_var)}))")
+
+    _emit_steps(w, steps, bound, {}, write_match)
     w.close_calls()
     variant = "derivations of given head tuples" if along == "head" else "all matches" if along is None \
         else f"given tuples of body literal {int(along) + 1}"
@@ -471,8 +508,17 @@ def _compile_probe(clause: Clause, along, relations: dict[str, Relation]) -> tup
     return Compiled(clause, along, steps, source, run), w.recipe
 
 
-def _emit_steps(w: _Writer, steps: list[JoinStep], bound: set[str], fact_var: dict[int, str]) -> None:
-    for step in steps:
+def _emit_steps(w: _Writer, steps: list[JoinStep], bound: set[str], fact_var: dict[int, str], tail) -> None:
+    """Emit the steps, then `tail(fact_var)` (what a match writes), where every step matched.
+
+    The last index lookup of the plan is written twice (`_Writer.lookup_last`): once for a key that
+    holds one tuple, which the index keeps bare (relation.py), and once for a bucket of several.
+    Only the last one is, so that the code grows by one copy of the steps after it, none of them a
+    loop; the lookups before it read either form through one loop header (`scan`).
+    """
+    lookups = [k for k, step in enumerate(steps) if step.kind == "scan" and step.source == "facts" and step.bound]
+    last = lookups[-1] if lookups else None
+    for k, step in enumerate(steps):
         if step.kind == "scan" and w.depth >= _MAX_LOOPS:
             # Python allows 20 nested blocks: the rest of a long body goes into a nested function,
             # called with what is bound so far; its own loops nest from zero again.
@@ -482,7 +528,12 @@ def _emit_steps(w: _Writer, steps: list[JoinStep], bound: set[str], fact_var: di
             w.calls.append((w.indent, f"{name}({params})"))
             w.indent += 1
             w.depth = 0
+        if k == last:
+            w.lookup_last(step, bound, fact_var, lambda bound, fact_var: _emit_steps(
+                w, steps[k + 1:], bound, fact_var, tail))
+            return
         w.step(step, bound, fact_var)
+    tail(fact_var)
 
 
 def compile_step(runs: list[tuple]) -> object:

@@ -14,8 +14,11 @@ Invariants, always:
   the premises being the tuples matched by the rule's positive body atoms in body order, or,
   when evaluation recorded it compactly, a `Derived` (rule id and rank, premises found later).
 - every index holds exactly `facts`, keyed by the values at its positions (a bare value for
-  one position, a tuple for several); a bucket is a dict used as an ordered set, so a tuple
-  leaves it in O(1) and its tuples are iterated in the order they were indexed.
+  one position, a tuple for several). A key of one tuple maps to that tuple itself; a key of
+  several, to a bucket: a dict used as an ordered set, so a tuple leaves it in O(1) and its
+  tuples are iterated in the order they were indexed (`rows_at` reads both forms). Most keys of
+  a search's lookups hold one tuple (a map's cell, a state): no bucket is built for them, and a
+  compiled rule runs the rest of its body once on the tuple rather than looping (compile.py).
 - an index, once built, stays the same dict for the relation's life (it is only ever changed in
   place), so compiled rules may keep it from one run to the next (crl/engine/compile.py).
 
@@ -65,7 +68,7 @@ class Relation:
         self.facts: dict[tuple, tuple | None] = {}
         self.delta: dict[tuple, tuple | None] = {}
         self.new: dict[tuple, tuple | None] = {}
-        self.indexes: dict[tuple[int, ...], dict[object, dict[tuple, None]]] = {}
+        self.indexes: dict[tuple[int, ...], dict[object, tuple | dict[tuple, None]]] = {}
         self._keys: dict[tuple[int, ...], itemgetter] = {}
 
     def __len__(self) -> int:
@@ -111,6 +114,13 @@ class Relation:
             self._index_rows(idx, key, self.facts)
         return idx
 
+    @staticmethod
+    def rows_at(bucket) -> tuple | dict:
+        """The tuples an index holds for a key, from what `index(...).get(key)` gave: none, one, or a bucket."""
+        if bucket is None:
+            return ()
+        return bucket if type(bucket) is dict else (bucket,)
+
     def rebuild_indexes(self) -> None:
         """Fill every index again from `facts`, in place, after `facts` was written directly (in bulk)."""
         for positions, idx in self.indexes.items():
@@ -132,18 +142,16 @@ class Relation:
         for positions, idx in self.indexes.items():
             k = self._keys[positions](row)
             bucket = idx[k]
-            del bucket[row]
-            if not bucket:
+            if type(bucket) is not dict:  # the key's one tuple
                 del idx[k]
+                continue
+            del bucket[row]
+            if len(bucket) == 1:  # back to the one tuple itself
+                idx[k] = next(iter(bucket))
 
     def _index_one(self, row: tuple) -> None:
         for positions, idx in self.indexes.items():
-            k = self._keys[positions](row)
-            bucket = idx.get(k)
-            if bucket is None:
-                idx[k] = {row: None}
-            else:
-                bucket[row] = None
+            self._index_rows(idx, self._keys[positions], (row,))
 
     @staticmethod
     def _index_rows(idx: dict, key: itemgetter, rows) -> None:
@@ -152,9 +160,11 @@ class Relation:
             k = key(row)
             bucket = get(k)
             if bucket is None:
-                idx[k] = {row: None}
-            else:
+                idx[k] = row
+            elif type(bucket) is dict:
                 bucket[row] = None
+            else:
+                idx[k] = {bucket: None, row: None}
 
     def advance(self) -> bool:
         """Make the tuples derived in this iteration the delta; report whether there were any."""
