@@ -374,3 +374,37 @@ def test_a_relation_of_the_layer_finished_in_its_first_pass_meets_the_growing_on
         proof = extract(model, "at", (x,))
         assert proof.height == distance[x] + 1 and crl.check(proof.to_json()).valid
     assert run(text)["at"] == {(x,) for x in distance}
+
+
+@given(st.dictionaries(st.integers(0, 9), st.sets(st.integers(0, 9), min_size=1, max_size=3), max_size=10),
+       st.dictionaries(st.integers(0, 9), st.sets(st.integers(0, 9), min_size=1, max_size=3), max_size=10),
+       st.booleans())
+def test_joins_read_an_index_of_bare_singles_and_one_of_buckets_alike(left, right, negate):
+    # An index keeps a key's one tuple bare when at least half its keys hold one (crl/engine/relation.py),
+    # and each compiled rule is written in two versions, for that form and for buckets only
+    # (crl/engine/compile.py). Drawn relations land on either side of the line, at each of a
+    # three-lookup join's atoms, with proofs (premises read off the index) on and off.
+    facts = "".join(f"{name}({k}, {v}).\n" for name, table in (("l", left), ("r", right))
+                    for k, values in sorted(table.items()) for v in sorted(values))
+    guard = ", not r(Z, X)" if negate else ""
+    text = facts + f"s(X, Z) :- l(X, Y), r(Y, Z).\nt(X, W) :- s(X, Z), l(Z, Y), r(Y, W){guard}.\n" \
+        "u(X) :- t(X, W), l(W, Y), r(Y, X).\nt(X, W) :- t(X, Z), s(Z, W).\n"
+    note(text)
+    pairs = lambda table: {(k, v) for k, values in table.items() for v in values}
+    ls, rs = pairs(left), pairs(right)
+    s = {(x, z) for x, y in ls for y2, z in rs if y == y2}
+    t = {(x, w) for x, z in s for z2, y in ls if z == z2 for y2, w in rs if y == y2 and not (negate and (z, x) in rs)}
+    while True:
+        more = t | {(x, w) for x, z in t for z2, w in s if z == z2}
+        if more == t:
+            break
+        t = more
+    u = {(x,) for x, w in t for w2, y in ls if w == w2 for y2, x2 in rs if y == y2 and x2 == x}
+    from crl.proof import extract
+
+    for proofs in (False, True):
+        model = crl.evaluate(crl.parse(text, "case.crl"), proofs=proofs)
+        assert (model.facts("s"), model.facts("t"), model.facts("u")) == (s, t, u)
+    for pred, rows in (("t", t), ("u", u)):
+        for row in sorted(rows)[:5]:
+            assert crl.check(extract(model, pred, row).to_json()).valid

@@ -80,9 +80,27 @@ def test_every_change_keeps_every_index_exact_and_in_insertion_order(shared, ops
         assert given_rows == set(shared)
         for where, idx in rel.indexes.items():
             assert {key: list(Relation.rows_at(bucket)) for key, bucket in idx.items()} == expected_index(facts, where), where
-            # A key's one tuple is kept bare, several in a bucket (compiled rules rely on the two forms).
-            assert all((type(bucket) is dict) == (len(expected_index(facts, where)[key]) > 1)
+            # An index that keeps singles bare holds a key's one tuple itself and several in a bucket;
+            # any other holds every key's tuples in a bucket (compiled rules read each form by its flag).
+            bare = rel.keeps_bare(where)
+            assert all((type(bucket) is dict) == (not bare or len(expected_index(facts, where)[key]) > 1)
                        for key, bucket in idx.items()), where
+
+
+def test_an_index_keeps_singles_bare_when_at_least_half_its_keys_hold_one_tuple():
+    cells = Relation("cell", 2)
+    cells.add_inputs([(1, "a"), (2, "a"), (3, "a"), (3, "b")])
+    assert cells.index((0,)) == {1: (1, "a"), 2: (2, "a"), 3: {(3, "a"): None, (3, "b"): None}}
+    assert cells.keeps_bare((0,))
+    edges = Relation("edge", 2)
+    edges.add_inputs([(1, "a"), (1, "b"), (2, "a"), (2, "b"), (3, "a")])
+    assert edges.index((0,)) == {1: {(1, "a"): None, (1, "b"): None}, 2: {(2, "a"): None, (2, "b"): None},
+                                 3: {(3, "a"): None}}
+    assert not edges.keeps_bare((0,))
+    empty = Relation("later", 2)  # built before any tuple: the form that costs nothing to read
+    assert empty.index((0,)) == {} and not empty.keeps_bare((0,))
+    empty.add_inputs([(1, "a")])
+    assert empty.index((0,)) == {1: {(1, "a"): None}}
 
 
 def test_a_removal_leaves_the_other_rows_of_its_bucket_in_order():

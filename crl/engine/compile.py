@@ -90,6 +90,9 @@ class _Writer:
         self.calls: list[tuple[int, str]] = []  # nested functions to call, with the indent of the call
         self.var_names: dict[str, str] = {}
         self.recipe: list[tuple] = []  # how to rebuild `env` for other relations: (env name, kind, what)
+        self.twice: frozenset[int] = frozenset()  # body indexes of the lookups written twice (`_emit_twice`)
+        self.bare = False       # writing the version that reads bare single tuples at those lookups
+        self.bare_flags: list[str] = []  # the flags of their indexes: does it keep singles bare?
 
     def var(self, name: str) -> str:
         """The Python name of a rule variable: `v_X` for a strict identifier, else a numbered one."""
@@ -156,6 +159,7 @@ class _Writer:
             positions = tuple(int(p) for p in positions)
             self.recipe.append((f"_{name}", "index", (rel.name, positions)))
             self.env[f"_{name}"] = None
+            self.env[f"_{name}_bare"] = False
             self.env[f"_{name}_load"] = _IndexSlot(f"_{name}", rel, positions)
             self.prelude.append(f"{name} = _{name}")
             self.prelude.append(f"if {name} is None: {name} = _{name}_load(globals())")
@@ -203,11 +207,13 @@ class _Writer:
         if step.source == "delta":
             source = self.delta_source or self.attr_of(rel, "delta")
         elif step.bound:
-            # A key with no tuple (most lookups of a search) skips the loop without entering it; a key
-            # with one has it bare, not in a bucket (relation.py).
+            # A key with no tuple (most lookups of a search) skips the loop without entering it. A key
+            # with one may have it bare, not in a bucket (relation.py), except in the version written
+            # for indexes that keep none bare (`_emit_twice`).
             self.emit(f"b{f} = {self.index_of(rel, step.bound)}.get({self.key(lit, step.bound)})", note)
             self.emit(f"if b{f} is None: {self.fail()}")
-            source, note = f"(b{f},) if type(b{f}) is not dict else b{f}", ""
+            plain = step.body_index in self.twice and not self.bare
+            source, note = f"b{f}" if plain else f"(b{f},) if type(b{f}) is not dict else b{f}", ""
         else:
             source = self.facts_of(rel)
         self.emit(f"for {f} in {source}:", note)
@@ -215,7 +221,7 @@ class _Writer:
         self.depth += 1
         self.bind_fields(step, f, bound)
 
-    def lookup_last(self, step: JoinStep, bound: set[str], fact_var: dict[int, str], rest) -> None:
+    def lookup_twice(self, step: JoinStep, bound: set[str], fact_var: dict[int, str], rest) -> None:
         """The plan's last index lookup, then `rest(bound, fact_var)` (the steps after it and the head):
         once on a key's one tuple, without a loop, and once in a loop over a bucket of several.
 
@@ -223,8 +229,10 @@ class _Writer:
         tuple costs as much as the rest of the body: the planner's move rules run about a third faster."""
         lit = step.literal
         f = f"f{int(step.body_index)}"
-        self.emit(f"b{f} = {self.index_of(self.relations[lit.pred], step.bound)}.get({self.key(lit, step.bound)})",
-                  self.literal_note(lit, step.body_index))
+        index = self.index_of(self.relations[lit.pred], step.bound)
+        if f"_{index}_bare" not in self.bare_flags:
+            self.bare_flags.append(f"_{index}_bare")
+        self.emit(f"b{f} = {index}.get({self.key(lit, step.bound)})", self.literal_note(lit, step.body_index))
         self.emit(f"if b{f} is None: {self.fail()}")
         self.emit(f"if type(b{f}) is not dict:  # the key's one tuple")
         indent, depth, int_vars = self.indent, self.depth, set(self.int_vars)
@@ -388,6 +396,7 @@ def _rebind(made, relations: dict[str, Relation], clock) -> Compiled:
         else:
             pred, positions = what
             env[name] = None
+            env[f"{name}_bare"] = False
             env[f"{name}_load"] = _IndexSlot(name, relations[pred], positions)
     env["arith"] = arith
     env["_fault"] = lambda fault: _evaluation_error(clause, fault)
@@ -427,7 +436,7 @@ def _compile_variant(clause: Clause, delta_index: int | None, relations: dict[st
         else:
             w.emit(f"if t not in {target_facts}: {target_new}[t] = None")
 
-    _emit_steps(w, steps, set(), {}, write_head)
+    _emit_twice(w, steps, set(), write_head)
     w.close_calls()
     variant = "all facts" if delta_index is None else f"delta of body atom {int(delta_index) + 1}"
     source, run = _finish(w, variant, "run()")
@@ -508,16 +517,36 @@ def _compile_probe(clause: Clause, along, relations: dict[str, Relation]) -> tup
     return Compiled(clause, along, steps, source, run), w.recipe
 
 
-def _emit_steps(w: _Writer, steps: list[JoinStep], bound: set[str], fact_var: dict[int, str], tail) -> None:
-    """Emit the steps, then `tail(fact_var)` (what a match writes), where every step matched.
+def _emit_twice(w: _Writer, steps: list[JoinStep], bound: set[str], tail) -> None:
+    """Emit the steps and `tail` (what a match writes) in two versions, if the plan has index lookups.
 
-    The last index lookup of the plan is written twice (`_Writer.lookup_last`): once for a key that
-    holds one tuple, which the index keeps bare (relation.py), and once for a bucket of several.
-    Only the last one is, so that the code grows by one copy of the steps after it, none of them a
-    loop; the lookups before it read either form through one loop header (`scan`).
+    Its last `_MAX_TWICE` lookups are then each written twice in the first version
+    (`_Writer.lookup_twice`): once for a key that holds one tuple bare, without a loop, and once in
+    a loop over a bucket of several, the steps after it written in both (at most 2 ** _MAX_TWICE
+    copies of the plan's end). That version runs when one of their indexes keeps singles bare
+    (relation.py: a map's cells, a search's states); the second, with plain loops there, when none
+    does (a graph's edges), which then pays nothing for telling the two forms apart. Lookups before
+    those read either form through one loop header (`scan`). A plan long enough to need nested
+    functions gets one version only.
     """
-    lookups = [k for k, step in enumerate(steps) if step.kind == "scan" and step.source == "facts" and step.bound]
-    last = lookups[-1] if lookups else None
+    lookups = [step.body_index for step in steps if step.kind == "scan" and step.source == "facts" and step.bound]
+    if not lookups or w.depth + len(steps) >= _MAX_LOOPS:
+        _emit_steps(w, steps, bound, {}, tail)
+        return
+    w.twice = frozenset(lookups[-_MAX_TWICE:])
+    indent, int_vars = w.indent, set(w.int_vars)
+    w.emit("if bare:")
+    w.indent, w.bare = indent + 1, True
+    _emit_steps(w, steps, set(bound), {}, tail)
+    w.indent, w.depth, w.int_vars, w.bare = indent, 0, int_vars, False
+    w.emit("else:")
+    w.indent += 1
+    _emit_steps(w, steps, bound, {}, tail)
+    w.prelude.append(f"bare = {' or '.join(w.bare_flags)}")
+
+
+def _emit_steps(w: _Writer, steps: list[JoinStep], bound: set[str], fact_var: dict[int, str], tail) -> None:
+    """Emit the steps, then `tail(fact_var)`, where every step matched (lookups: `_emit_twice`)."""
     for k, step in enumerate(steps):
         if step.kind == "scan" and w.depth >= _MAX_LOOPS:
             # Python allows 20 nested blocks: the rest of a long body goes into a nested function,
@@ -528,8 +557,8 @@ def _emit_steps(w: _Writer, steps: list[JoinStep], bound: set[str], fact_var: di
             w.calls.append((w.indent, f"{name}({params})"))
             w.indent += 1
             w.depth = 0
-        if k == last:
-            w.lookup_last(step, bound, fact_var, lambda bound, fact_var: _emit_steps(
+        if w.bare and step.body_index in w.twice:
+            w.lookup_twice(step, bound, fact_var, lambda bound, fact_var: _emit_steps(
                 w, steps[k + 1:], bound, fact_var, tail))
             return
         w.step(step, bound, fact_var)
@@ -657,6 +686,7 @@ def _shape_term(term: n.Term, w: _Writer, top: bool = False) -> str:
 
 
 _MAX_LOOPS = 12  # loops nested in one generated function before the rest moves into a nested one
+_MAX_TWICE = 3  # lookups written twice (one tuple, a bucket), the last ones of a plan (`_emit_twice`)
 
 
 def _never() -> None:
@@ -674,6 +704,7 @@ class _IndexSlot:
 
     def __call__(self, env: dict) -> dict:
         index = env[self.name] = self.relation.index(self.positions)
+        env[f"{self.name}_bare"] = self.relation.keeps_bare(self.positions)
         return index
 
 

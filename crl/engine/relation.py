@@ -14,11 +14,14 @@ Invariants, always:
   the premises being the tuples matched by the rule's positive body atoms in body order, or,
   when evaluation recorded it compactly, a `Derived` (rule id and rank, premises found later).
 - every index holds exactly `facts`, keyed by the values at its positions (a bare value for
-  one position, a tuple for several). A key of one tuple maps to that tuple itself; a key of
-  several, to a bucket: a dict used as an ordered set, so a tuple leaves it in O(1) and its
-  tuples are iterated in the order they were indexed (`rows_at` reads both forms). Most keys of
-  a search's lookups hold one tuple (a map's cell, a state): no bucket is built for them, and a
-  compiled rule runs the rest of its body once on the tuple rather than looping (compile.py).
+  one position, a tuple for several), each key mapped to a bucket: a dict used as an ordered
+  set, so a tuple leaves it in O(1) and its tuples are iterated in the order they were indexed.
+  An index that *keeps singles bare* (`keeps_bare`) maps a key of one tuple to the tuple itself
+  instead, and only keys of several to a bucket (`rows_at` reads both forms). Which form an
+  index takes is decided once, when it is built: bare when at least half its keys hold one tuple
+  (a map's cells, a search's states), where a compiled rule then runs the rest of its body once
+  on the tuple instead of entering a loop for it (compile.py); buckets otherwise (a graph's
+  edges), where telling the two apart would cost more than it saves.
 - an index, once built, stays the same dict for the relation's life (it is only ever changed in
   place), so compiled rules may keep it from one run to the next (crl/engine/compile.py).
 
@@ -60,7 +63,7 @@ class Derived:
 
 
 class Relation:
-    __slots__ = ("name", "arity", "facts", "delta", "new", "indexes", "_keys")
+    __slots__ = ("name", "arity", "facts", "delta", "new", "indexes", "_keys", "_bare")
 
     def __init__(self, name: str, arity: int):
         self.name = name
@@ -70,6 +73,7 @@ class Relation:
         self.new: dict[tuple, tuple | None] = {}
         self.indexes: dict[tuple[int, ...], dict[object, tuple | dict[tuple, None]]] = {}
         self._keys: dict[tuple[int, ...], itemgetter] = {}
+        self._bare: set[tuple[int, ...]] = set()  # the positions of the indexes that keep singles bare
 
     def __len__(self) -> int:
         return len(self.facts)
@@ -111,8 +115,19 @@ class Relation:
             key = itemgetter(*positions)
             self.indexes[positions] = idx
             self._keys[positions] = key
-            self._index_rows(idx, key, self.facts)
+            self._index_rows(idx, key, self.facts, True)
+            singles = sum(type(bucket) is not dict for bucket in idx.values())
+            if singles and 2 * singles >= len(idx):
+                self._bare.add(positions)
+            else:
+                for k, bucket in idx.items():
+                    if type(bucket) is not dict:
+                        idx[k] = {bucket: None}
         return idx
+
+    def keeps_bare(self, positions: tuple[int, ...]) -> bool:
+        """Whether the index on `positions` (built) maps a key of one tuple to the tuple itself."""
+        return positions in self._bare
 
     @staticmethod
     def rows_at(bucket) -> tuple | dict:
@@ -125,7 +140,7 @@ class Relation:
         """Fill every index again from `facts`, in place, after `facts` was written directly (in bulk)."""
         for positions, idx in self.indexes.items():
             idx.clear()
-            self._index_rows(idx, self._keys[positions], self.facts)
+            self._index_rows(idx, self._keys[positions], self.facts, positions in self._bare)
 
     def insert(self, row: tuple, provenance) -> None:
         """Add one tuple, or replace the provenance of one already there, keeping every index."""
@@ -142,20 +157,31 @@ class Relation:
         for positions, idx in self.indexes.items():
             k = self._keys[positions](row)
             bucket = idx[k]
-            if type(bucket) is not dict:  # the key's one tuple
+            if type(bucket) is not dict:  # the key's one tuple, bare
                 del idx[k]
                 continue
             del bucket[row]
-            if len(bucket) == 1:  # back to the one tuple itself
+            if not bucket:
+                del idx[k]
+            elif len(bucket) == 1 and positions in self._bare:  # one tuple left: bare again
                 idx[k] = next(iter(bucket))
 
     def _index_one(self, row: tuple) -> None:
         for positions, idx in self.indexes.items():
-            self._index_rows(idx, self._keys[positions], (row,))
+            self._index_rows(idx, self._keys[positions], (row,), positions in self._bare)
 
     @staticmethod
-    def _index_rows(idx: dict, key: itemgetter, rows) -> None:
+    def _index_rows(idx: dict, key: itemgetter, rows, bare: bool) -> None:
         get = idx.get
+        if not bare:
+            for row in rows:
+                k = key(row)
+                bucket = get(k)
+                if bucket is None:
+                    idx[k] = {row: None}
+                else:
+                    bucket[row] = None
+            return
         for row in rows:
             k = key(row)
             bucket = get(k)
@@ -175,7 +201,7 @@ class Relation:
             return False
         self.facts.update(new)
         for positions, idx in self.indexes.items():
-            self._index_rows(idx, self._keys[positions], new)
+            self._index_rows(idx, self._keys[positions], new, positions in self._bare)
         self.delta = new
         self.new = {}
         return True
