@@ -59,7 +59,7 @@ def _ints(a, b):
 
 
 _RUNTIME = {"_div": arith.div, "_mod": arith.mod, "_shl": arith.shl, "_shr": arith.shr, "_mul": _mul,
-            "_add": _add, "_ints": _ints}
+            "_add": _add, "_ints": _ints, "_rows_at": Relation.rows_at}
 
 
 @dataclass
@@ -90,6 +90,9 @@ class _Writer:
         self.calls: list[tuple[int, str]] = []  # nested functions to call, with the indent of the call
         self.var_names: dict[str, str] = {}
         self.recipe: list[tuple] = []  # how to rebuild `env` for other relations: (env name, kind, what)
+        self.twice: frozenset[int] = frozenset()  # body indexes of the lookups written twice (`_emit_twice`)
+        self.bare = False       # writing the version that reads bare single tuples at those lookups
+        self.bare_flags: list[str] = []  # the flags of their indexes: does it keep singles bare?
 
     def var(self, name: str) -> str:
         """The Python name of a rule variable: `v_X` for a strict identifier, else a numbered one."""
@@ -156,6 +159,7 @@ class _Writer:
             positions = tuple(int(p) for p in positions)
             self.recipe.append((f"_{name}", "index", (rel.name, positions)))
             self.env[f"_{name}"] = None
+            self.env[f"_{name}_bare"] = False
             self.env[f"_{name}_load"] = _IndexSlot(f"_{name}", rel, positions)
             self.prelude.append(f"{name} = _{name}")
             self.prelude.append(f"if {name} is None: {name} = _{name}_load(globals())")
@@ -203,15 +207,52 @@ class _Writer:
         if step.source == "delta":
             source = self.delta_source or self.attr_of(rel, "delta")
         elif step.bound:
-            # A key with no bucket (most lookups of a search) skips the loop without entering it.
+            # A key with no tuple (most lookups of a search) skips the loop without entering it. A key
+            # with one may have it bare, not in a bucket (relation.py), except in the version written
+            # for indexes that keep none bare (`_emit_twice`).
             self.emit(f"b{f} = {self.index_of(rel, step.bound)}.get({self.key(lit, step.bound)})", note)
             self.emit(f"if b{f} is None: {self.fail()}")
-            source, note = f"b{f}", ""
+            plain = step.body_index in self.twice and not self.bare
+            source, note = f"b{f}" if plain else f"(b{f},) if type(b{f}) is not dict else b{f}", ""
         else:
             source = self.facts_of(rel)
         self.emit(f"for {f} in {source}:", note)
         self.indent += 1
         self.depth += 1
+        self.bind_fields(step, f, bound)
+
+    def lookup_twice(self, step: JoinStep, bound: set[str], fact_var: dict[int, str], rest) -> None:
+        """The plan's last index lookup, then `rest(bound, fact_var)` (the steps after it and the head):
+        once on a key's one tuple, without a loop, and once in a loop over a bucket of several.
+
+        A search's lookups mostly find one tuple (the cell a move reaches), and a loop entered for one
+        tuple costs as much as the rest of the body: the planner's move rules run about a third faster."""
+        lit = step.literal
+        f = f"f{int(step.body_index)}"
+        index = self.index_of(self.relations[lit.pred], step.bound)
+        if f"_{index}_bare" not in self.bare_flags:
+            self.bare_flags.append(f"_{index}_bare")
+        self.emit(f"b{f} = {index}.get({self.key(lit, step.bound)})", self.literal_note(lit, step.body_index))
+        self.emit(f"if b{f} is None: {self.fail()}")
+        self.emit(f"if type(b{f}) is not dict:  # the key's one tuple")
+        indent, depth, int_vars = self.indent, self.depth, set(self.int_vars)
+        self.indent += 1
+        one_bound, one_facts = set(bound), {**fact_var, step.body_index: f"b{f}"}
+        self.bind_fields(step, f"b{f}", one_bound)
+        rest(one_bound, one_facts)
+        self.indent, self.depth, self.int_vars = indent, depth, int_vars
+        self.emit("else:")
+        self.indent += 1
+        fact_var[step.body_index] = f
+        self.emit(f"for {f} in b{f}:")
+        self.indent += 1
+        self.depth += 1
+        self.bind_fields(step, f, bound)
+        rest(bound, fact_var)
+
+    def bind_fields(self, step: JoinStep, f: str, bound: set[str]) -> None:
+        """Test and bind the arguments of the tuple named `f` that the lookup did not fix."""
+        lit = step.literal
         fresh = [a for a in lit.args]
         simple = all(isinstance(a, n.Var) and a.name not in bound for a in fresh) and \
             len({a.name for a in fresh}) == len(fresh) and fresh
@@ -226,12 +267,12 @@ class _Writer:
             if step.source == "facts" and p in step.bound:
                 continue  # guaranteed by the index lookup
             if isinstance(arg, n.Const) or arg.name in before:
-                self.emit(f"if {f}[{p}] != {self.expr(arg)[0]}: continue")
+                self.emit(f"if {f}[{p}] != {self.expr(arg)[0]}: {self.fail()}")
         for p, arg in enumerate(lit.args):
             if isinstance(arg, n.Const) or arg.name in before:
                 continue
             if arg.name in bound:  # a variable this atom repeats: p(X, X)
-                self.emit(f"if {f}[{p}] != {self.expr(arg)[0]}: continue")
+                self.emit(f"if {f}[{p}] != {self.expr(arg)[0]}: {self.fail()}")
             else:
                 self.emit(f"{self.var(arg.name)} = {f}[{p}]")
                 bound.add(arg.name)
@@ -245,7 +286,7 @@ class _Writer:
             self.emit("pass", note + ": always true, its relation is complete and empty")
         elif repeats:
             # `not s(X, P, P)`: no fact of the bucket has equal values where P repeats.
-            source = f"{self.index_of(rel, step.bound)}.get({self.key(atom, step.bound)}, ())" \
+            source = f"_rows_at({self.index_of(rel, step.bound)}.get({self.key(atom, step.bound)}))" \
                 if step.bound else self.facts_of(rel)
             test = " and ".join(f"t[{p}] == t[{q}]" for p, q in repeats)
             self.emit(f"if any({test} for t in {source}): {self.fail()}", note)
@@ -355,6 +396,7 @@ def _rebind(made, relations: dict[str, Relation], clock) -> Compiled:
         else:
             pred, positions = what
             env[name] = None
+            env[f"{name}_bare"] = False
             env[f"{name}_load"] = _IndexSlot(name, relations[pred], positions)
     env["arith"] = arith
     env["_fault"] = lambda fault: _evaluation_error(clause, fault)
@@ -378,21 +420,23 @@ def _compile_variant(clause: Clause, delta_index: int | None, relations: dict[st
         index = clause.body.index(dead[0])
         source = f"# {_shape(clause, w)}: never fires, body atom #{index} is over a complete, empty relation\n"
         return Compiled(clause, delta_index, steps, source, _never), []
-    fact_var: dict[int, str] = {}
-    _emit_steps(w, steps, set(), fact_var)
     target_facts = w.facts_of(head)
     target_new = w.attr_of(head, "new")
-    w.emit(f"t = {w.tuple_of(clause.head.args)}")
     if proofs and clock is not None:
         w.env["_Derived"], w.env["_clock"] = Derived, clock
         w.recipe += [("_Derived", "value", Derived), ("_clock", "clock", None)]
         w.prelude.append(f"mark = _Derived({int(clause.id)}, _clock[0])")
-        w.emit(f"if t not in {target_facts}: {target_new}.setdefault(t, mark)")
-    elif proofs:
-        prov = _provenance(clause, fact_var)
-        w.emit(f"if t not in {target_facts}: {target_new}.setdefault(t, {prov})")
-    else:
-        w.emit(f"if t not in {target_facts}: {target_new}[t] = None")
+
+    def write_head(fact_var: dict[int, str]) -> None:
+        w.emit(f"t = {w.tuple_of(clause.head.args)}")
+        if proofs and clock is not None:
+            w.emit(f"if t not in {target_facts}: {target_new}.setdefault(t, mark)")
+        elif proofs:
+            w.emit(f"if t not in {target_facts}: {target_new}.setdefault(t, {_provenance(clause, fact_var)})")
+        else:
+            w.emit(f"if t not in {target_facts}: {target_new}[t] = None")
+
+    _emit_twice(w, steps, set(), write_head)
     w.close_calls()
     variant = "all facts" if delta_index is None else f"delta of body atom {int(delta_index) + 1}"
     source, run = _finish(w, variant, "run()")
@@ -458,12 +502,14 @@ def _compile_probe(clause: Clause, along, relations: dict[str, Relation]) -> tup
             if isinstance(arg, n.Var) and arg.name not in bound:
                 w.emit(f"{w.var(arg.name)} = h[{p}]")
                 bound.add(arg.name)
-    fact_var: dict[int, str] = {}
-    _emit_steps(w, steps, bound, fact_var)
-    w.emit(f"t = {w.tuple_of(clause.head.args)}")
-    if along == "head":
-        w.emit(f"if t != h: {w.fail()}")
-    w.emit(f"out.append((t, {_provenance(clause, fact_var)}))")
+
+    def write_match(fact_var: dict[int, str]) -> None:
+        w.emit(f"t = {w.tuple_of(clause.head.args)}")
+        if along == "head":
+            w.emit(f"if t != h: {w.fail()}")
+        w.emit(f"out.append((t, {_provenance(clause, fact_var)}))")
+
+    _emit_steps(w, steps, bound, {}, write_match)
     w.close_calls()
     variant = "derivations of given head tuples" if along == "head" else "all matches" if along is None \
         else f"given tuples of body literal {int(along) + 1}"
@@ -471,8 +517,37 @@ def _compile_probe(clause: Clause, along, relations: dict[str, Relation]) -> tup
     return Compiled(clause, along, steps, source, run), w.recipe
 
 
-def _emit_steps(w: _Writer, steps: list[JoinStep], bound: set[str], fact_var: dict[int, str]) -> None:
-    for step in steps:
+def _emit_twice(w: _Writer, steps: list[JoinStep], bound: set[str], tail) -> None:
+    """Emit the steps and `tail` (what a match writes) in two versions, if the plan has index lookups.
+
+    Its last `_MAX_TWICE` lookups are then each written twice in the first version
+    (`_Writer.lookup_twice`): once for a key that holds one tuple bare, without a loop, and once in
+    a loop over a bucket of several, the steps after it written in both (at most 2 ** _MAX_TWICE
+    copies of the plan's end). That version runs when one of their indexes keeps singles bare
+    (relation.py: a map's cells, a search's states); the second, with plain loops there, when none
+    does (a graph's edges), which then pays nothing for telling the two forms apart. Lookups before
+    those read either form through one loop header (`scan`). A plan long enough to need nested
+    functions gets one version only.
+    """
+    lookups = [step.body_index for step in steps if step.kind == "scan" and step.source == "facts" and step.bound]
+    if not lookups or w.depth + len(steps) >= _MAX_LOOPS:
+        _emit_steps(w, steps, bound, {}, tail)
+        return
+    w.twice = frozenset(lookups[-_MAX_TWICE:])
+    indent, int_vars = w.indent, set(w.int_vars)
+    w.emit("if bare:")
+    w.indent, w.bare = indent + 1, True
+    _emit_steps(w, steps, set(bound), {}, tail)
+    w.indent, w.depth, w.int_vars, w.bare = indent, 0, int_vars, False
+    w.emit("else:")
+    w.indent += 1
+    _emit_steps(w, steps, bound, {}, tail)
+    w.prelude.append(f"bare = {' or '.join(w.bare_flags)}")
+
+
+def _emit_steps(w: _Writer, steps: list[JoinStep], bound: set[str], fact_var: dict[int, str], tail) -> None:
+    """Emit the steps, then `tail(fact_var)`, where every step matched (lookups: `_emit_twice`)."""
+    for k, step in enumerate(steps):
         if step.kind == "scan" and w.depth >= _MAX_LOOPS:
             # Python allows 20 nested blocks: the rest of a long body goes into a nested function,
             # called with what is bound so far; its own loops nest from zero again.
@@ -482,7 +557,12 @@ def _emit_steps(w: _Writer, steps: list[JoinStep], bound: set[str], fact_var: di
             w.calls.append((w.indent, f"{name}({params})"))
             w.indent += 1
             w.depth = 0
+        if w.bare and step.body_index in w.twice:
+            w.lookup_twice(step, bound, fact_var, lambda bound, fact_var: _emit_steps(
+                w, steps[k + 1:], bound, fact_var, tail))
+            return
         w.step(step, bound, fact_var)
+    tail(fact_var)
 
 
 def compile_step(runs: list[tuple]) -> object:
@@ -606,6 +686,7 @@ def _shape_term(term: n.Term, w: _Writer, top: bool = False) -> str:
 
 
 _MAX_LOOPS = 12  # loops nested in one generated function before the rest moves into a nested one
+_MAX_TWICE = 3  # lookups written twice (one tuple, a bucket), the last ones of a plan (`_emit_twice`)
 
 
 def _never() -> None:
@@ -623,6 +704,7 @@ class _IndexSlot:
 
     def __call__(self, env: dict) -> dict:
         index = env[self.name] = self.relation.index(self.positions)
+        env[f"{self.name}_bare"] = self.relation.keeps_bare(self.positions)
         return index
 
 
