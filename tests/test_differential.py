@@ -390,8 +390,7 @@ def test_joins_read_an_index_of_bare_singles_and_one_of_buckets_alike(left, righ
     text = facts + f"s(X, Z) :- l(X, Y), r(Y, Z).\nt(X, W) :- s(X, Z), l(Z, Y), r(Y, W){guard}.\n" \
         "u(X) :- t(X, W), l(W, Y), r(Y, X).\nt(X, W) :- t(X, Z), s(Z, W).\n"
     note(text)
-    pairs = lambda table: {(k, v) for k, values in table.items() for v in values}
-    ls, rs = pairs(left), pairs(right)
+    ls, rs = ({(k, v) for k, values in table.items() for v in values} for table in (left, right))
     s = {(x, z) for x, y in ls for y2, z in rs if y == y2}
     t = {(x, w) for x, z in s for z2, y in ls if z == z2 for y2, w in rs if y == y2 and not (negate and (z, x) in rs)}
     while True:

@@ -441,7 +441,9 @@ def test_plan_proofs_are_valid_and_constructive():
 
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.text("#.Sa~é", min_size=0, max_size=7), min_size=1, max_size=6),
-       st.lists(st.tuples(st.integers(-1, 8), st.integers(-1, 7)), max_size=40))
+       st.lists(st.one_of(st.tuples(st.integers(-1, 8), st.integers(-1, 7)),
+                          st.tuples(st.floats(-1, 8).map(round).map(float), st.integers(-1, 7)),
+                          st.tuples(st.booleans(), st.booleans())), max_size=40))
 def test_walls_read_from_a_drawing_are_the_set_of_its_wall_cells(rows, asked):
     # A naive reference: every `#`, as a frozenset. `Walls` answers from the drawing, then (after a
     # quarter of the map's cells in questions) from the frozenset it builds: the same answers either way.
@@ -453,5 +455,11 @@ def test_walls_read_from_a_drawing_are_the_set_of_its_wall_cells(rows, asked):
     for cell in asked + asked:
         assert (cell in walls) == (cell in reference), cell
     assert "not a cell" not in walls and (1,) not in walls
+    with pytest.raises(TypeError):  # unhashable, as the frozenset says
+        [0, 0] in walls  # noqa: B015
     assert walls == reference and reference == walls and hash(walls) == hash(reference)
+    other = {(0, 0), (9, 9)}
+    for method in ("union", "intersection", "difference", "symmetric_difference", "issubset", "issuperset"):
+        assert getattr(walls, method)(other) == getattr(reference, method)(other), method
+    assert walls.copy() == reference
     assert sorted(walls) == sorted(reference) and (walls | {(9, 9)}) == reference | {(9, 9)}

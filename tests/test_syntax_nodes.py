@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import importlib
 import inspect
 import itertools
 import pickle
@@ -25,6 +26,7 @@ from crl.syntax import nodes as n
 
 CLASSES = [value for module in (n, errors, clauses, strata, program, worlds, api) for value in vars(module).values()
            if isinstance(value, type) and dataclasses.is_dataclass(value) and value.__module__ == module.__name__]
+CLASSES.append(importlib.import_module("crl.planning.plan").Step)  # a plan's steps: thousands of them
 SPAN = Span(Source("t.crl", "p."), 1, 1, 1, 3)
 
 
@@ -44,7 +46,7 @@ def samples(cls: type) -> list[tuple]:
 def test_every_node_class_is_checked():
     assert {c.__name__ for c in CLASSES} >= {"Var", "Const", "Binary", "Atom", "Rule", "GridBlock", "Module",
                                              "Source", "Span", "Clause", "ProgramWarning", "Layer", "Edge", "Strata",
-                                             "Written", "Choice", "Answers", "Proved", "WorldsProved"}
+                                             "Written", "Choice", "Answers", "Proved", "WorldsProved", "Step"}
 
 
 @pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)

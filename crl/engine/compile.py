@@ -225,8 +225,8 @@ class _Writer:
         """The plan's last index lookup, then `rest(bound, fact_var)` (the steps after it and the head):
         once on a key's one tuple, without a loop, and once in a loop over a bucket of several.
 
-        A search's lookups mostly find one tuple (the cell a move reaches), and a loop entered for one
-        tuple costs as much as the rest of the body: the planner's move rules run about a third faster."""
+        A search's lookups mostly find one tuple (the cell a move reaches), and entering a loop for
+        one tuple costs about a third of such a lookup's work (measured in instructions)."""
         lit = step.literal
         f = f"f{int(step.body_index)}"
         index = self.index_of(self.relations[lit.pred], step.bound)

@@ -85,14 +85,34 @@ class Walls(Set):
         return self._cells
 
     def __contains__(self, cell) -> bool:
-        if self._cells is None and self._unasked > 0:
+        if self._cells is None and self._unasked > 0 and type(cell) is tuple and len(cell) == 2 \
+                and type(cell[0]) is int and type(cell[1]) is int:
             self._unasked -= 1
-            try:
-                x, y = cell
-                return 0 <= y < len(self.drawing) and 0 <= x < len(self.drawing[y]) and self.drawing[y][x] == "#"
-            except (TypeError, ValueError):  # not a pair: not a cell
-                return False
-        return cell in self.cells()
+            x, y = cell
+            return 0 <= y < len(self.drawing) and 0 <= x < len(self.drawing[y]) and self.drawing[y][x] == "#"
+        return cell in self.cells()  # anything but a pair of ints is answered as the frozenset answers it
+
+    # frozenset's named methods, answered by it
+    def union(self, *others) -> frozenset[Cell]:
+        return self.cells().union(*others)
+
+    def intersection(self, *others) -> frozenset[Cell]:
+        return self.cells().intersection(*others)
+
+    def difference(self, *others) -> frozenset[Cell]:
+        return self.cells().difference(*others)
+
+    def symmetric_difference(self, other) -> frozenset[Cell]:
+        return self.cells().symmetric_difference(other)
+
+    def issubset(self, other) -> bool:
+        return self.cells().issubset(other)
+
+    def issuperset(self, other) -> bool:
+        return self.cells().issuperset(other)
+
+    def copy(self) -> frozenset[Cell]:
+        return self.cells()
 
     def __iter__(self) -> Iterator[Cell]:
         return iter(self.cells())

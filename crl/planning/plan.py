@@ -16,11 +16,10 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
-from typing import NamedTuple
 
 from crl import collector
 from crl.engine import Model, evaluate
-from crl.errors import UsageError, WorldError
+from crl.errors import Frozen, UsageError, WorldError, frozen
 from crl.grid import DIRECTIONS, MOVES, Replay, Simulator, World
 from crl.program import Program
 from crl.proof import Lemmas, Proof, extract
@@ -29,10 +28,9 @@ from crl.syntax.nodes import format_fact
 Cell = tuple[int, int]
 
 
-class Step(NamedTuple):
-    """One move of a plan: where it goes, and why it is allowed (read off the proof).
-
-    A named tuple: a plan has a step per move, thousands of them, and a tuple is made in C."""
+@frozen  # a frozen dataclass written once (crl/errors.py): a plan has a step per move, thousands of them
+class Step(Frozen):
+    """One move of a plan: where it goes, and why it is allowed (read off the proof)."""
 
     number: int
     move: str
@@ -41,6 +39,12 @@ class Step(NamedTuple):
     node: int          # the proof node that derives the state after this move
     rule: str          # the rule of that node, as written, with its location
     picked: tuple[str, ...] = ()  # the keys this move picks up
+
+    def __init__(self, number: int, move: str, to: Cell, reason: str, node: int, rule: str,
+                 picked: tuple[str, ...] = ()):
+        own = self.__dict__
+        own["number"], own["move"], own["to"], own["reason"] = number, move, to, reason
+        own["node"], own["rule"], own["picked"] = node, rule, picked
 
     def __str__(self) -> str:
         return f"{self.number}. {self.move} to ({self.to[0]},{self.to[1]}): {self.reason}"

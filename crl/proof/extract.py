@@ -91,13 +91,19 @@ class Proof:
         self.model = model
         self._nodes = nodes
         self._rows = rows
+        self._goal: Node | None = None  # the goal's node, made before the others if read first
+
+    @staticmethod
+    def _node(pred, args, clause, premises, rebuild) -> Node:
+        return Node(pred, args, None) if clause is None else Node(pred, args, clause, premises, (), (), rebuild)
 
     @property
     def nodes(self) -> list[Node]:
         if self._nodes is None:
-            self._nodes = [Node(pred, args, None) if clause is None else
-                           Node(pred, args, clause, premises, (), (), rebuild)
-                           for pred, args, clause, premises, rebuild in self._rows]
+            make = self._node
+            nodes = [make(*row) for row in self._rows[:-1]]
+            nodes.append(self.goal)
+            self._nodes = nodes
         return self._nodes
 
     @property
@@ -110,10 +116,11 @@ class Proof:
 
     @property
     def goal(self) -> Node:
-        if self._nodes is None:
-            pred, args, clause, premises, rebuild = self._rows[-1]
-            return Node(pred, args, None) if clause is None else Node(pred, args, clause, premises, (), (), rebuild)
-        return self._nodes[-1]
+        if self._nodes is not None:
+            return self._nodes[-1]
+        if self._goal is None:
+            self._goal = self._node(*self._rows[-1])
+        return self._goal
 
     @property
     def steps(self) -> int:
