@@ -222,8 +222,9 @@ class _Writer:
         self.bind_fields(step, f, bound)
 
     def lookup_twice(self, step: JoinStep, bound: set[str], fact_var: dict[int, str], rest) -> None:
-        """The plan's last index lookup, then `rest(bound, fact_var)` (the steps after it and the head):
-        once on a key's one tuple, without a loop, and once in a loop over a bucket of several.
+        """One of the plan's last index lookups (`_emit_twice`), then `rest(bound, fact_var)` (the steps
+        after it and the head): once on a key's one tuple, without a loop, and once in a loop over a
+        bucket of several.
 
         A search's lookups mostly find one tuple (the cell a move reaches), and entering a loop for
         one tuple costs about a third of such a lookup's work (measured in instructions)."""
@@ -534,15 +535,15 @@ def _emit_twice(w: _Writer, steps: list[JoinStep], bound: set[str], tail) -> Non
         _emit_steps(w, steps, bound, {}, tail)
         return
     w.twice = frozenset(lookups[-_MAX_TWICE:])
-    indent, int_vars = w.indent, set(w.int_vars)
+    indent, depth, int_vars = w.indent, w.depth, set(w.int_vars)
     w.emit("if bare:")
     w.indent, w.bare = indent + 1, True
     _emit_steps(w, steps, set(bound), {}, tail)
-    w.indent, w.depth, w.int_vars, w.bare = indent, 0, int_vars, False
+    w.indent, w.depth, w.int_vars, w.bare = indent, depth, int_vars, False
     w.emit("else:")
     w.indent += 1
     _emit_steps(w, steps, bound, {}, tail)
-    w.prelude.append(f"bare = {' or '.join(w.bare_flags)}")
+    w.prelude.append(f"bare = {' or '.join(w.bare_flags) or 'False'}")
 
 
 def _emit_steps(w: _Writer, steps: list[JoinStep], bound: set[str], fact_var: dict[int, str], tail) -> None:
